@@ -21,7 +21,10 @@ Rows and baselines:
   top-K = k, relative to K = 40.
 - `placement_scale_*[n=N]`: the same measurements for N = 10, 25, 50, 100, 200 objects with
   round(13 N / 51) areas (at most 300 sampled candidates per object-area pair for memory); the
-  exact solve is capped at `SCALE_EXACT_LIMIT_S` and its row says whether it proved optimality.
+  exact solve is capped at `SCALE_EXACT_LIMIT_S` and its row says whether it proved optimality;
+  `placement_scale_gap_to_bound` compares with HiGHS' dual bound (valid even when not optimal).
+  Where enumerating every overlapping pair would be too large (n = 200), the exact solve keeps
+  them lazy (`IntegerNonOverlapMode`).
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ import time
 from optimization.placement_program import BuildPlacementProgram, ProgramOptions
 from optimization.polish import PolishPlan
 from optimization.rounding import RoundLpSolution
-from optimization.solve_placement import SolveHighs, SolveRelaxationClp
+from optimization.solve_placement import IntegerNonOverlapMode, SolveHighs, SolveRelaxationClp
 from optimization.synthetic import MakeApt1Problem, MakeSyntheticProblem
 
 APT1_EXACT_LIMIT_S = 900.0
@@ -85,16 +88,19 @@ def _lp_method(problem, top_k: int = 10, non_overlap: str = "cliques") -> dict:
 
 
 def _exact(problem, top_k: int = 10, time_limit_s: float | None = None) -> dict:
-    program = BuildPlacementProgram(
-        problem, ProgramOptions(top_k=top_k, non_overlap="cliques+pairs")
-    )
+    options = ProgramOptions(top_k=top_k)
+    mode = IntegerNonOverlapMode(problem, options)
+    program = BuildPlacementProgram(problem, ProgramOptions(top_k=top_k, non_overlap=mode))
     start = time.perf_counter()
-    result, _ = SolveHighs(program, time_limit_s=time_limit_s)
+    result, solves = SolveHighs(program, time_limit_s=time_limit_s)
     return {
         "build_s": program.build_seconds,
         "solve_s": time.perf_counter() - start,
         "objective": None if result.objective is None else -result.objective,
+        "bound": None if result.dual_bound is None else -result.dual_bound,
         "status": result.status,
+        "mode": mode,
+        "solves": solves,
     }
 
 
@@ -186,42 +192,51 @@ def bench_placement_top_k() -> list[dict]:
     return rows
 
 
-def bench_placement_scale() -> list[dict]:
-    rows = []
-    for n in SCALE_SIZES:
-        problem = MakeSyntheticProblem(
-            n_objects=n, n_areas=max(2, round(13 * n / 51)), seed=n, max_candidates_per_pair=300
-        )
-        with _one_core():
-            lp = _lp_method(problem)
-            exact = _exact(problem, time_limit_s=SCALE_EXACT_LIMIT_S)
-        tag = f"[n={n}]"
-        build_lp = lp["build_s"] + lp["lp_s"]
-        rows += [
-            _row(f"placement_scale_variables{tag}", float(lp["variables"]), "count"),
-            _row(f"placement_scale_constraints{tag}", float(lp["constraints"]), "count"),
-            _row(f"placement_scale_lp_build_solve{tag}", build_lp, "s", 2.0),
-            _row(f"placement_scale_rounding{tag}", lp["round_s"], "s", build_lp),
-            _row(
-                f"placement_scale_exact_highs{tag}", exact["solve_s"], "s", build_lp + lp["round_s"]
-            ),
-            _row(
-                f"placement_scale_exact_optimal{tag}", float(exact["status"] == "optimal"), "bool"
-            ),
-            _row(
-                f"placement_scale_gap{tag}",
-                _gap_percent(exact["objective"], lp["polished"]),
-                "%",
-                1.0,
-            ),
-            _row(
-                f"placement_scale_gap_unpolished{tag}",
-                _gap_percent(exact["objective"], lp["rounded"]),
-                "%",
-                1.0,
-            ),
-        ]
-    return rows
+def _scale_rows(n: int) -> list[dict]:
+    problem = MakeSyntheticProblem(
+        n_objects=n, n_areas=max(2, round(13 * n / 51)), seed=n, max_candidates_per_pair=300
+    )
+    with _one_core():
+        lp = _lp_method(problem)
+        exact = _exact(problem, time_limit_s=SCALE_EXACT_LIMIT_S)
+    tag = f"[n={n}]"
+    build_lp = lp["build_s"] + lp["lp_s"]
+    return [
+        _row(f"placement_scale_variables{tag}", float(lp["variables"]), "count"),
+        _row(f"placement_scale_constraints{tag}", float(lp["constraints"]), "count"),
+        _row(f"placement_scale_lp_build_solve{tag}", build_lp, "s", 2.0),
+        _row(f"placement_scale_rounding{tag}", lp["round_s"], "s", build_lp),
+        _row(f"placement_scale_exact_highs{tag}", exact["solve_s"], "s", build_lp + lp["round_s"]),
+        _row(f"placement_scale_exact_optimal{tag}", float(exact["status"] == "optimal"), "bool"),
+        _row(
+            f"placement_scale_gap{tag}", _gap_percent(exact["objective"], lp["polished"]), "%", 1.0
+        ),
+        _row(
+            f"placement_scale_gap_unpolished{tag}",
+            _gap_percent(exact["objective"], lp["rounded"]),
+            "%",
+            1.0,
+        ),
+        # Against HiGHS' proven bound: an upper bound on the true gap, also when not optimal.
+        _row(
+            f"placement_scale_gap_to_bound{tag}",
+            _gap_percent(exact["bound"], lp["polished"]),
+            "%",
+            1.0,
+        ),
+    ]
 
 
-BENCHMARKS = [bench_placement_apt1, bench_placement_top_k, bench_placement_scale]
+def _scale_benchmark(n: int):
+    def bench() -> list[dict]:
+        return _scale_rows(n)
+
+    bench.__name__ = f"bench_placement_scale_n{n}"
+    return bench
+
+
+BENCHMARKS = [
+    bench_placement_apt1,
+    bench_placement_top_k,
+    *[_scale_benchmark(n) for n in SCALE_SIZES],
+]

@@ -50,8 +50,10 @@ class MilpResult:
     objective: float | None
     message: str
     solve_seconds: float
-    # HiGHS' final relative MIP gap (0 for LPs); None if not reported.
+    # HiGHS' final relative MIP gap and dual bound (a bound on the optimal cost); None if not
+    # reported (LPs).
     mip_gap: float | None = None
+    dual_bound: float | None = None
 
     @property
     def success(self) -> bool:
@@ -163,6 +165,7 @@ def SolveMilp(
     x = None if result.x is None else np.asarray(result.x, dtype=np.float64)
     objective = None if x is None else float(data.c @ x + data.c0)
     gap = getattr(result, "mip_gap", None)
+    bound = getattr(result, "mip_dual_bound", None)
     return MilpResult(
         status=status,
         x=x,
@@ -170,4 +173,5 @@ def SolveMilp(
         message=str(result.message),
         solve_seconds=seconds,
         mip_gap=None if gap is None else float(gap),
+        dual_bound=None if bound is None else float(bound),
     )

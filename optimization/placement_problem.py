@@ -103,9 +103,8 @@ class StackedCandidate:
     preference: float = 0.0
 
 
-def _int_column(values, name: str) -> np.ndarray:
-    column = np.asarray(values, dtype=np.int64).reshape(-1)
-    return column
+def _int_column(values) -> np.ndarray:
+    return np.asarray(values, dtype=np.int64).reshape(-1)
 
 
 def _float_column(values, name: str, n: int) -> np.ndarray:
@@ -131,10 +130,10 @@ class DirectCandidates:
 
     def __post_init__(self) -> None:
         columns = {
-            "object_index": _int_column(self.object_index, "object_index"),
-            "configuration": _int_column(self.configuration, "configuration"),
-            "area_index": _int_column(self.area_index, "area_index"),
-            "location": _int_column(self.location, "location"),
+            "object_index": _int_column(self.object_index),
+            "configuration": _int_column(self.configuration),
+            "area_index": _int_column(self.area_index),
+            "location": _int_column(self.location),
         }
         n = len(columns["object_index"])
         columns["stability"] = _float_column(self.stability, "stability", n)
@@ -186,11 +185,11 @@ class StackedCandidates:
 
     def __post_init__(self) -> None:
         columns = {
-            "object_index": _int_column(self.object_index, "object_index"),
-            "configuration": _int_column(self.configuration, "configuration"),
-            "base_object": _int_column(self.base_object, "base_object"),
-            "base_configuration": _int_column(self.base_configuration, "base_configuration"),
-            "location": _int_column(self.location, "location"),
+            "object_index": _int_column(self.object_index),
+            "configuration": _int_column(self.configuration),
+            "base_object": _int_column(self.base_object),
+            "base_configuration": _int_column(self.base_configuration),
+            "location": _int_column(self.location),
         }
         n = len(columns["object_index"])
         columns["stability"] = _float_column(self.stability, "stability", n)

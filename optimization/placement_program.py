@@ -35,7 +35,7 @@ from optimization.candidate_pruning import PruneCandidates, PrunedCandidates
 from optimization.footprint_conflicts import (
     LatticeCliques,
     OverlappingPairs,
-    OverlappingPairsWith,
+    OverlappingPairsAmong,
     PairsOutsideCliques,
 )
 from optimization.placement_problem import DirectCandidates, PlacementProblem, StackedCandidates
@@ -125,18 +125,20 @@ class PlacementProgram:
         """The (maximised) objective at x, aligned with `variables`."""
         return float(self.weight @ x)
 
-    def SeparateOverlaps(self, x: np.ndarray, tolerance: float = 1e-7) -> int:
+    def SeparateOverlaps(
+        self, x: np.ndarray, used_tolerance: float = 1e-6, violation_tolerance: float = 1e-5
+    ) -> int:
         """Lazy rows of Eq. 17 for `non_overlap="cliques"`: adds a pair row t_a + t_b <= 1 for
-        every pair of overlapping direct candidates with a member that x (aligned with
-        `variables`) uses (x > tolerance), that no lattice clique holds and that has no row yet
-        (rows for the neighbours of the used candidates too, so that fewer rounds are needed).
-        Returns how many of those rows x violates (0: x satisfies every pair of Eq. 17)."""
+        every pair of overlapping direct candidates that x (aligned with `variables`) both uses
+        (x > used_tolerance), that no lattice clique holds and that has no row yet (violated or
+        not, so that fewer rounds are needed). Returns how many of those rows x violates by more
+        than violation_tolerance (0: x satisfies every pair of Eq. 17, up to LP accuracy)."""
         nt = len(self.t)
         if self.options.non_overlap != "cliques" or nt == 0:
             return 0
         x = np.asarray(x, dtype=np.float64)
-        pairs = OverlappingPairsWith(
-            np.flatnonzero(x[:nt] > tolerance),
+        pairs = OverlappingPairsAmong(
+            np.flatnonzero(x[:nt] > used_tolerance),
             self.direct.area_index,
             self.direct.object_index,
             self.p_xy,
@@ -164,7 +166,7 @@ class PlacementProgram:
         self.family_rows["non_overlap_pairs"] = self.family_rows.get("non_overlap_pairs", 0) + len(
             pairs
         )
-        return int(np.sum(x[pairs[:, 0]] + x[pairs[:, 1]] > 1.0 + tolerance))
+        return int(np.sum(x[pairs[:, 0]] + x[pairs[:, 1]] > 1.0 + violation_tolerance))
 
 
 def _row_blocks(A: sp.csr_matrix, max_entries: int) -> list[tuple[int, int]]:
@@ -333,7 +335,7 @@ def BuildPlacementProgram(
     weight = np.concatenate([direct.weight, stacked.weight, np.full(nu, -options.unplaced_penalty)])
     prog.AddLinearCost(-weight, 0.0, x)
 
-    # Constraint families, one sparse call each.
+    # Constraint families, one sparse matrix each.
     family_rows: dict[str, int] = {}
 
     def add(name: str, A: sp.csc_matrix, bound: float, equality: bool = False) -> None:

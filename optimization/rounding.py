@@ -15,7 +15,8 @@ a binary program), with x in the order of `prog.decision_variables()`. Each roun
 The rounds stop when the LP solution is integral: it then satisfies every row exactly (it is an LP
 solution) and is a feasible 0/1 point. `separate(x)` is an optional callback for lazily added rows
 (it adds the rows x violates to the program and returns how many); it is called on every LP
-solution and on every accepted set, so the result also satisfies the lazy rows.
+solution and on every accepted set, so the result also satisfies the lazy rows. (It may add rows
+x does not violate yet; it returns only the number x violates.)
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.solvers import ClpSolver, MathematicalProgram
+from pydrake.symbolic import Variable
 
 from optimization.milp_translation import LinearProgramData, TranslateLinearProgram
 
@@ -49,6 +51,15 @@ class _Diver:
     """The LP re-solves of one rounding run: bounds over all variables on the program itself."""
 
     def __init__(self, prog: MathematicalProgram, separate: Separator | None) -> None:
+        binary = [
+            v.get_name()
+            for v in prog.decision_variables()
+            if v.get_type() != Variable.Type.CONTINUOUS
+        ]
+        if binary:
+            raise ValueError(
+                f"RoundLpSolution needs the relaxed (continuous) program; {binary[:3]} are not"
+            )
         self.prog = prog
         self.separate = separate
         self.solver = ClpSolver()
@@ -57,17 +68,24 @@ class _Diver:
             np.zeros(n), np.ones(n), prog.decision_variables()
         )
         self.lp_solves = 0
-        self.data = TranslateLinearProgram(prog)
+        self._data: LinearProgramData | None = None
+        self._translated_constraints = -1
 
     def Close(self) -> None:
         self.prog.RemoveConstraint(self.binding)
 
-    def Retranslate(self) -> None:
-        self.data = TranslateLinearProgram(self.prog)
+    @property
+    def data(self) -> LinearProgramData:
+        """The program's matrices, translated again whenever `separate` added rows."""
+        count = len(self.prog.GetAllConstraints())
+        if self._data is None or count != self._translated_constraints:
+            self._data = TranslateLinearProgram(self.prog)
+            self._translated_constraints = count
+        return self._data
 
     def Solve(self, lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:
-        """LP with these variable bounds, re-solved until `separate` adds nothing; None if
-        infeasible."""
+        """LP with these variable bounds, re-solved until `separate` finds no violated row; None
+        if infeasible."""
         self.binding.evaluator().set_bounds(lb, ub)
         while True:
             self.lp_solves += 1
@@ -77,7 +95,6 @@ class _Diver:
             x = np.clip(result.GetSolution(self.prog.decision_variables()), 0.0, 1.0)
             if self.separate is None or self.separate(x) == 0:
                 return x
-            self.Retranslate()
 
 
 def _greedy(data: LinearProgramData, fixed: np.ndarray, candidates: np.ndarray) -> list[int]:
@@ -131,7 +148,6 @@ def _round(
         if len(fractional) == 0:
             x_int = np.rint(x)
             if diver.separate is not None and diver.separate(x_int) > 0:
-                diver.Retranslate()
                 x = diver.Solve(lb, ub)
                 if x is None:
                     return _failed(diver, round_index, start, "LP infeasible after separation")
@@ -172,7 +188,6 @@ def _accept(diver: _Diver, lb: np.ndarray, order: np.ndarray) -> list[int]:
         trial[accepted] = 1.0
         if diver.separate(trial) == 0:
             return accepted
-        diver.Retranslate()
 
 
 def _failed(diver: _Diver, rounds: int, start: float, message: str) -> RoundingResult:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.solvers import ClpSolver, MixedIntegerBranchAndBound, SolutionResult
 
+from optimization.candidate_pruning import PruneCandidates
 from optimization.milp_translation import MilpResult, SolveMilp, TranslateLinearProgram
 from optimization.placement_problem import PlacementProblem
 from optimization.placement_program import BuildPlacementProgram, PlacementProgram, ProgramOptions
@@ -66,15 +67,40 @@ def SolveHighs(
     program: PlacementProgram, relax: bool = False, time_limit_s: float | None = None
 ) -> tuple[MilpResult, int]:
     """Solves the program (its LP relaxation with relax=True) with HiGHS through the generic
-    translation, re-solving after separation. Returns HiGHS' last result and the solve count."""
-    solves = 0
+    translation, re-solving after separation; `time_limit_s` bounds all solves together. Returns
+    HiGHS' last result and the solve count. If time runs out while the last solution still
+    violates a lazily separated row, the result has status "limit" and no x."""
+    solves, start = 0, time.perf_counter()
     while True:
         solves += 1
+        remaining = None
+        if time_limit_s is not None:
+            remaining = max(time_limit_s - (time.perf_counter() - start), 1e-3)
         result = SolveMilp(
-            TranslateLinearProgram(program.prog), relax=relax, time_limit_s=time_limit_s
+            TranslateLinearProgram(program.prog), relax=relax, time_limit_s=remaining
         )
         if result.x is None or program.SeparateOverlaps(result.x) == 0:
             return result, solves
+        if time_limit_s is not None and time.perf_counter() - start >= time_limit_s:
+            return dataclasses.replace(result, status="limit", x=None, objective=None), solves
+
+
+def IntegerNonOverlapMode(
+    problem: PlacementProblem, options: ProgramOptions, max_pair_tests: float = 2e7
+) -> str:
+    """How integer solves write Eq. 17: with `non_overlap="cliques"`, the pairs no clique holds
+    are enumerated up front ("cliques+pairs", one HiGHS solve instead of one per separation
+    round) unless that means more than `max_pair_tests` candidate pairs to test (sum over areas
+    of n_r^2 / 2), when they stay lazy ("cliques")."""
+    if options.non_overlap != "cliques":
+        return options.non_overlap
+    rows = PruneCandidates(problem, options.top_k).direct_rows
+    per_area = np.bincount(problem.direct.area_index[rows], minlength=len(problem.areas))
+    return (
+        "cliques+pairs"
+        if float(np.sum(per_area.astype(float) ** 2) / 2) <= max_pair_tests
+        else "cliques"
+    )
 
 
 def SolveBranchAndBound(program: PlacementProgram) -> tuple[np.ndarray | None, int]:
@@ -217,9 +243,7 @@ def _solve_lp(problem: PlacementProblem, options: ProgramOptions, settings: dict
 def _solve_integer(
     problem: PlacementProblem, options: ProgramOptions, solver: str, settings: dict
 ) -> Plan:
-    # Integer solves write the pairs no clique holds up front: one solve instead of one per
-    # separation round.
-    non_overlap = "cliques+pairs" if options.non_overlap == "cliques" else options.non_overlap
+    non_overlap = IntegerNonOverlapMode(problem, options)
     program = BuildPlacementProgram(
         problem, dataclasses.replace(options, relaxed=False, non_overlap=non_overlap)
     )
@@ -232,6 +256,11 @@ def _solve_integer(
     notes = []
     if solver == "exact":
         result, solves = SolveHighs(program, time_limit_s=settings["time_limit_s"])
+        if result.x is None and result.status == "limit":
+            raise RuntimeError(
+                f"HiGHS found no plan within time_limit_s={settings['time_limit_s']} "
+                f"({result.message})"
+            )
         if result.x is None:
             raise _infeasible(problem, options)
         x = np.rint(result.x)

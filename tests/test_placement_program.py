@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.common.value import AbstractValue
-from pydrake.solvers import GetProgramType, ProgramType
+from pydrake.solvers import ClpSolver, GetProgramType, MathematicalProgram, ProgramType
 
 from optimization import (
     BruteForcePlan,
@@ -27,6 +27,7 @@ from optimization import (
     PlacingArea,
     ProgramOptions,
     PruneCandidates,
+    RoundLpSolution,
     SolveByMatching,
     SolvePlacement,
     SolveSinglePile,
@@ -110,12 +111,13 @@ def test_exact_matches_brute_force_and_every_plan_is_feasible(problem, allow_unp
     kwargs = {"allow_unplaced": allow_unplaced, "non_overlap": mode}
     exact = _solve_or_none(problem, solver="exact", **kwargs)
     lp = _solve_or_none(problem, solver="lp", **kwargs)
+    rounded = _solve_or_none(problem, solver="lp", polish=False, **kwargs)
     bnb = _solve_or_none(problem, solver="bnb", **kwargs)
     if truth.best is None:
-        assert exact is None and lp is None and bnb is None
+        assert exact is None and lp is None and rounded is None and bnb is None
         return
     assert CheckPlan(problem, truth.best, allow_unplaced) == []
-    for plan in (exact, lp, bnb):
+    for plan in (exact, lp, rounded, bnb):
         assert plan is not None
         assert CheckPlan(problem, plan, allow_unplaced) == []
         assert plan.objective <= truth.objective + 1e-7
@@ -455,3 +457,26 @@ def test_placement_planner_system_ports():
         PlacementPlanner(solver="simplex")
     with pytest.raises(ValueError, match="top_k"):
         PlacementPlanner(top_k=0)
+
+
+def test_rounding_is_generic_and_keeps_every_row():
+    """RoundLpSolution on a relaxed set-packing program that has nothing to do with placement:
+    the fractional LP optimum (x = 1/2 on a triangle of conflicts) rounds to a feasible 0/1 x."""
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(4, "x")
+    prog.AddBoundingBoxConstraint(np.zeros(4), np.ones(4), x)
+    pairs = np.array([[1.0, 1, 0, 0], [0, 1, 1, 0], [1, 0, 1, 0], [0, 0, 1, 1]])
+    prog.AddLinearConstraint(pairs, np.full(4, -np.inf), np.ones(4), x)
+    prog.AddLinearCost(-np.array([1.0, 1.0, 1.0, 0.2]), 0.0, x)
+    lp = ClpSolver().Solve(prog)
+    x_lp = lp.GetSolution(x)
+    assert np.any(np.abs(x_lp - 0.5) < 1e-6)  # fractional
+    result = RoundLpSolution(prog, x_lp)
+    assert result.success
+    assert set(np.unique(result.x)) <= {0.0, 1.0}
+    assert np.all(pairs @ result.x <= 1.0 + 1e-9)
+    assert len(prog.bounding_box_constraints()) == 1  # the diver's bounds are removed again
+    with pytest.raises(ValueError, match="relaxed"):
+        binary = MathematicalProgram()
+        binary.NewBinaryVariables(2, "b")
+        RoundLpSolution(binary, np.zeros(2))
