@@ -22,6 +22,7 @@ COMMANDS = [
     "drake_place.commands.dataset",
     "drake_place.commands.demo",
     "drake_place.commands.perceive",
+    "drake_place.commands.evaluate",
 ]
 
 

@@ -7,6 +7,7 @@ from pydrake.systems.framework import LeafSystem
 
 from optimization.placement_problem import PlacementProblem
 from optimization.plan import Plan
+from optimization.ranked_placements import RankedPlacements
 from optimization.solve_placement import SOLVERS, SolvePlacement
 
 
@@ -14,10 +15,11 @@ class PlacementPlanner(LeafSystem):
     """Chooses one placement per object from the scorer's ranked candidates (Sec. VII-D).
 
     Input port:
-      `ranked_placements` (abstract PlacementProblem): the objects, the areas and the scored
-      candidates on areas and on other objects.
+      `ranked_placements` (abstract RankedPlacements, or a bare PlacementProblem): the objects,
+      the areas and the scored candidates on areas and on other objects, with their poses.
     Output port:
-      `plan` (abstract Plan): the placing strategy, with its objective, LP bound and timings. An
+      `plan` (abstract Plan): the placing strategy (each placement's X_WO filled in when the
+      input carries poses), with its objective, LP bound and timings. An
       empty problem (no objects) gives an empty plan. The plan is cached by Drake and only
       recomputed when the input changes.
 
@@ -45,7 +47,7 @@ class PlacementPlanner(LeafSystem):
         self._unplaced_penalty = unplaced_penalty
         self._time_limit_s = time_limit_s
         self._problem_port = self.DeclareAbstractInputPort(
-            name="ranked_placements", model_value=AbstractValue.Make(PlacementProblem())
+            name="ranked_placements", model_value=AbstractValue.Make(RankedPlacements())
         )
         self.DeclareAbstractOutputPort(
             name="plan", alloc=lambda: AbstractValue.Make(Plan()), calc=self._CalcPlan
@@ -60,21 +62,23 @@ class PlacementPlanner(LeafSystem):
         return self._top_k
 
     def _CalcPlan(self, context, output) -> None:
-        problem = self._problem_port.Eval(context)
+        value = self._problem_port.Eval(context)
+        ranked = value if isinstance(value, RankedPlacements) else None
+        problem = ranked.problem if ranked is not None else value
         if not isinstance(problem, PlacementProblem):
             raise ValueError(
-                f"port ranked_placements must hold a PlacementProblem, got {type(problem).__name__}"
+                "port ranked_placements must hold a RankedPlacements or a PlacementProblem, got "
+                f"{type(value).__name__}"
             )
         if not problem.objects:
             output.set_value(Plan(solver=self._solver))
             return
-        output.set_value(
-            SolvePlacement(
-                problem,
-                solver=self._solver,
-                top_k=self._top_k,
-                allow_unplaced=self._allow_unplaced,
-                unplaced_penalty=self._unplaced_penalty,
-                time_limit_s=self._time_limit_s,
-            )
+        plan = SolvePlacement(
+            problem,
+            solver=self._solver,
+            top_k=self._top_k,
+            allow_unplaced=self._allow_unplaced,
+            unplaced_penalty=self._unplaced_penalty,
+            time_limit_s=self._time_limit_s,
         )
+        output.set_value(plan if ranked is None else ranked.WithPoses(plan))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class PlacedObject:
@@ -25,6 +27,9 @@ class PlacedObject:
     weight: float
     # The base object's configuration t (stacked placements only).
     base_configuration: int | None = None
+    # The pose (4x4, m) of the object's model frame in W, when the planner was given poses
+    # (optimization.ranked_placements.RankedPlacements); None otherwise.
+    X_WO: np.ndarray | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)

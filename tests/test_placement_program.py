@@ -480,3 +480,35 @@ def test_rounding_is_generic_and_keeps_every_row():
         binary = MathematicalProgram()
         binary.NewBinaryVariables(2, "b")
         RoundLpSolution(binary, np.zeros(2))
+
+
+def test_ranked_placements_resolve_piles_bottom_up():
+    from optimization.plan import PlacedObject, Plan
+    from optimization.ranked_placements import RankedPlacements
+
+    problem = PlacementProblem.FromRecords(
+        objects=[PlacementObject("a"), PlacementObject("b"), PlacementObject("c")],
+        areas=[PlacingArea("table")],
+        direct=[DirectCandidate("a", 0, "table", 0, 1.0)],
+        stacked=[
+            StackedCandidate("b", 0, "a", 0, 0, 1.0),
+            StackedCandidate("c", 0, "b", 0, 0, 1.0),
+        ],
+    )
+    X_table = np.eye(4)
+    X_table[:3, 3] = [1.0, 2.0, 0.7]
+    X_up = np.eye(4)
+    X_up[:3, 3] = [0.0, 0.01, 0.05]
+    ranked = RankedPlacements(problem, X_table[None], np.stack([X_up, X_up]), {"c": X_up})
+    plan = Plan(
+        placements=(
+            PlacedObject("a", "table", "area", 0, 0, 0, 1.0),
+            PlacedObject("b", "a", "object", 0, 0, 0, 1.0, 0),
+            PlacedObject("c", "b", "object", 0, 0, 1, 1.0, 0),
+        )
+    )
+    poses = ranked.PlannedPoses(plan)
+    np.testing.assert_allclose(poses["c"][:3, 3], [1.0, 2.02, 0.8])
+    with_poses = ranked.WithPoses(plan)
+    np.testing.assert_allclose(with_poses.ForObject("c").X_WO[:3, 3], [1.0, 2.03, 0.85])
+    np.testing.assert_allclose(with_poses.ForObject("a").X_WO, X_table)

@@ -23,6 +23,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     build.add_argument("--scheduler", default=None, help="dask scheduler, tcp://HOST:PORT")
     build.add_argument("--limit", type=int, default=None, help="at most this many placements")
     build.add_argument("--seed", type=int, default=None, help="override the spec's seed")
+    build.add_argument(
+        "--placements-per-pair",
+        type=int,
+        default=None,
+        help="override the spec's placements_per_pair (a smaller or larger version of it)",
+    )
     build.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
     check = sub.add_parser("check", help="verify a finished dataset")
     check.add_argument("dir", type=Path)
@@ -46,6 +52,12 @@ def run(args: argparse.Namespace) -> int:
         spec = LoadDatasetSpec(args.spec)
         if args.seed is not None:
             spec = dataclasses.replace(spec, seed=args.seed)
+        if args.placements_per_pair is not None:
+            if args.placements_per_pair < 2:
+                raise UserError(
+                    f"--placements-per-pair {args.placements_per_pair}: expected at least 2"
+                )
+            spec = dataclasses.replace(spec, placements_per_pair=args.placements_per_pair)
         if args.workers < 1:
             raise UserError(f"--workers {args.workers}: expected at least 1")
         summary = BuildDataset(

@@ -1,0 +1,113 @@
+"""`drake-place place`: ranked placements of the user's objects (models, meshes or clouds) on the
+user's areas, as JSON."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "place"
+HELP = "rank placements of your objects (SDFormat/URDF, mesh or cloud files) on your areas"
+EXAMPLE = "drake-place place --area rack.sdf --object plate.obj --top 5 --json out/place.json"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--area",
+        action="append",
+        required=True,
+        metavar="FILE",
+        help="a placing area: SDFormat/URDF model, mesh (.obj/.stl/.ply) or cloud (.ply/.pcd/.npz)",
+    )
+    parser.add_argument(
+        "--object", action="append", required=True, metavar="FILE", help="an object to place"
+    )
+    parser.add_argument(
+        "--area-pose",
+        action="append",
+        default=None,
+        metavar="'X Y Z [R P Y]'",
+        help="pose of each --area's model frame in W (m, deg), in order; default identity",
+    )
+    parser.add_argument("--model", type=Path, default=None, help="model file (default: shipped)")
+    parser.add_argument("--top", type=int, default=5, help="placements per object (default 5)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of sampling and sensor noise")
+    parser.add_argument("--json", type=Path, required=True, metavar="OUT", help="output JSON")
+    parser.add_argument(
+        "--package-xml",
+        action="append",
+        type=Path,
+        default=[],
+        help="a package.xml resolving package:// URIs in your models (repeatable)",
+    )
+    parser.add_argument(
+        "--perfect-clouds",
+        action="store_true",
+        help="sample the models' surfaces exactly instead of perceiving them with the Kinect",
+    )
+    parser.add_argument(
+        "--density", type=float, default=800.0, help="density of mesh objects (kg/m^3)"
+    )
+    parser.add_argument(
+        "--spacing",
+        type=float,
+        default=None,
+        help="location grid (m; 0.02 one object, 0.10 several)",
+    )
+    parser.add_argument(
+        "--solver", choices=("lp", "exact", "bnb"), default="lp", help="several objects: program"
+    )
+    parser.add_argument(
+        "--allow-unplaced", action="store_true", help="several objects: partial plans"
+    )
+    parser.add_argument("--cache", type=Path, default=Path("out/models"), help="mesh model cache")
+
+
+def run(args: argparse.Namespace) -> int:
+    from drake_place.errors import UserError
+    from drake_place.json_output import WriteJson
+    from drake_place.placing import (
+        ParsePose,
+        PerceivedClouds,
+        PerfectClouds,
+        PlaceClouds,
+        ResolveUserFiles,
+    )
+    from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from station.parsing import PackageXmlError
+
+    if args.top < 1:
+        raise UserError(f"--top {args.top}: expected at least 1")
+    poses = args.area_pose or []
+    if len(poses) > len(args.area):
+        raise UserError(f"{len(poses)} --area-pose for {len(args.area)} --area")
+    import numpy as np
+
+    X_WA = [ParsePose(p, "--area-pose") for p in poses]
+    X_WA += [np.eye(4)] * (len(args.area) - len(X_WA))
+    model = LoadPlacementModelForUser(args.model)
+    taken: set[str] = set()
+    areas = ResolveUserFiles(args.area, "--area", args.cache, taken, args.density)
+    objects = ResolveUserFiles(args.object, "--object", args.cache, taken, args.density)
+    clouds = PerfectClouds if args.perfect_clouds else PerceivedClouds
+    try:
+        object_clouds, area_clouds = clouds(objects, areas, X_WA, args.seed, args.package_xml)
+    except PackageXmlError as e:
+        raise UserError(str(e)) from e
+    result = PlaceClouds(
+        object_clouds,
+        area_clouds,
+        model,
+        top=args.top,
+        seed=args.seed,
+        spacing_m=args.spacing,
+        solver=args.solver,
+        allow_unplaced=args.allow_unplaced,
+    )
+    WriteJson(args.json, result)
+    for p in result["placements"]:
+        if p["rank"] == 1:
+            t = ", ".join(f"{v:.3f}" for v in p["translation"])
+            print(f"{p['object']}: on {p['base']} at ({t}) m, score {p['score']:.3f}")
+    print(f"wrote {args.json}")
+    return 0

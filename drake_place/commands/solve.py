@@ -1,0 +1,62 @@
+"""`drake-place solve`: perception -> scoring -> the placement program for a scenario."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "solve"
+HELP = "perceive a scenario, score every placement and solve the placement program (JSON plan)"
+EXAMPLE = "drake-place solve small_table --solver lp --top-k 10 --json out/plan.json"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", metavar="SCENARIO", help="a shipped scenario name or a YAML")
+    parser.add_argument(
+        "--solver",
+        choices=("lp", "exact", "bnb"),
+        default="lp",
+        help="lp: LP relaxation + rounding (the paper's); exact: HiGHS; bnb: Drake's B&B",
+    )
+    parser.add_argument(
+        "--top-k", type=int, default=10, help="candidates kept per (object, base) pair"
+    )
+    parser.add_argument("--json", type=Path, required=True, metavar="OUT", help="output JSON")
+    parser.add_argument("--model", type=Path, default=None, help="model file (default: shipped)")
+    parser.add_argument("--seed", type=int, default=None, help="seed of noise and sampling")
+    parser.add_argument("--allow-unplaced", action="store_true", help="return partial plans")
+    parser.add_argument("--no-noise", action="store_true", help="ideal depth, no Kinect noise")
+    parser.add_argument("--scenario-text", default="{}", help="inline YAML overriding the scenario")
+
+
+def run(args: argparse.Namespace) -> int:
+    from drake_place.errors import UserError
+    from drake_place.json_output import WriteJson
+    from drake_place.planning import PlanScenario, PlanToJson
+    from drake_place.scene_view import LoadUserScenario
+    from drake_place.scoring.model_loading import LoadPlacementModelForUser
+
+    if args.top_k < 1:
+        raise UserError(f"--top-k {args.top_k}: expected at least 1")
+    scenario, source = LoadUserScenario(args.scenario, args.scenario_text)
+    model = LoadPlacementModelForUser(args.model)
+    result = PlanScenario(
+        scenario,
+        model,
+        solver=args.solver,
+        top_k=args.top_k,
+        allow_unplaced=args.allow_unplaced,
+        seed=args.seed,
+        noise=False if args.no_noise else None,
+        source=source,
+    )
+    out = PlanToJson(result.plan) | {"seconds": result.seconds}
+    WriteJson(args.json, out)
+    for p in out["plan"]:
+        print(f"{p['object']:>24} -> {p['base']:<28} score {p['score']:8.3f}")
+    gap = "n/a" if out["gap"] is None else f"{100 * out['gap']:.2f} %"
+    print(
+        f"objective {out['objective']:.3f}, LP bound {out['lp_bound']}, gap {gap}, "
+        f"build {out['build_seconds']:.2f} s, solve {out['solve_seconds']:.2f} s; wrote {args.json}"
+    )
+    return 0

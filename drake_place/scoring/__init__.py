@@ -1,0 +1,1 @@
+"""Scoring candidate placements with the learnt model: the PlacementScorer system."""

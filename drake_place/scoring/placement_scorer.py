@@ -1,0 +1,425 @@
+"""Scoring candidate placements with a learnt model, as a function and as a Drake system.
+
+`ScorePlacements` samples candidates of every object on every area (and, for piles, on every
+other object), computes their stability features (Sec. V-A) and the pair's semantic features
+(Sec. VII-B), and scores them with the model's two log-potentials, log psi_s and log psi_p; a
+placement's total is their sum (stable AND preferred). The result, `RankedPlacements`, is what the
+placement program (optimization.placement_planner_system.PlacementPlanner) takes.
+
+`PlacementScorer` is the same as a LeafSystem between perception and the planner.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+from tqdm import tqdm
+
+from drake_place.cloud import Cloud
+from drake_place.features.stability_features import ComputeStabilityFeatures
+from drake_place.scoring.scene_candidates import (
+    AreaCloud,
+    AreaLocations,
+    ConfigurationFootprints,
+    ObjectCloud,
+    SampleDirect,
+    StackBaseCloud,
+)
+from optimization.placement_problem import (
+    DirectCandidates,
+    PlacementObject,
+    PlacementProblem,
+    PlacingArea,
+    StackedCandidates,
+)
+from optimization.ranked_placements import RankedPlacements
+
+_LOG = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ScorerConfig:
+    """How candidates are sampled and which are kept."""
+
+    # Spacing (m) of the locations k over each area (the paper: about one per 10 cm x 10 cm).
+    location_spacing_m: float = 0.10
+    # Configurations j tried (indices into CubeRotations); None: all 24.
+    configurations: tuple[int, ...] | None = None
+    # Candidates kept per (object, area) pair, best first (None: all).
+    keep_per_pair: int | None = 200
+    # Piles: sample objects on other objects.
+    stacking: bool = True
+    # For each object, the configurations t of another object it may go on: that object's best
+    # this many configurations on areas that support stacking.
+    stack_base_configurations: int = 2
+    # For each object, how many other objects (the closest larger ones) are tried as bases.
+    stack_bases_per_object: int = 3
+    # Configurations j of the object on top: its best this many on areas.
+    stack_top_configurations: int = 3
+    # Spacing (m) of the locations on a base object's top.
+    stack_spacing_m: float = 0.03
+    # Seed of the sampling.
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.location_spacing_m > 0 or not self.stack_spacing_m > 0:
+            raise ValueError("location_spacing_m and stack_spacing_m must be positive")
+        if self.keep_per_pair is not None and self.keep_per_pair < 1:
+            raise ValueError(f"keep_per_pair must be >= 1 or None, got {self.keep_per_pair}")
+
+
+@dataclass(frozen=True)
+class ScoredPair:
+    """Scores of one object's candidates on one base (for reports and `place`)."""
+
+    object: str
+    base: str
+    X_WO: np.ndarray  # (n, 4, 4) object (cloud frame) poses.
+    configuration: np.ndarray  # (n,)
+    stability: np.ndarray  # (n,) log psi_s
+    semantic: float  # log psi_p of the pair
+
+
+@dataclass(frozen=True, eq=False)
+class ScoringResult:
+    """`RankedPlacements` for the planner, and the seconds each step took."""
+
+    ranked: RankedPlacements
+    seconds: dict[str, float] = field(default_factory=dict)
+    num_scored: int = 0  # Candidates whose features were computed.
+
+
+def _potentials(model, stability_features: np.ndarray, semantic_features: np.ndarray):
+    """(log psi_s (n,), log psi_p) of candidates of one pair: `stability_features` (n, D), the
+    pair's `semantic_features` (801,)."""
+    s = np.asarray(model.StabilityLogPotential(stability_features), dtype=np.float64)
+    p = float(np.asarray(model.SemanticLogPotential(semantic_features[None]))[0])
+    return s, p
+
+
+class _SemanticCache:
+    """Per-cloud semantic features, computed once per object and per area."""
+
+    def __init__(self, model):
+        self._extractor = model.SemanticExtractor()
+        self._cloud: dict[str, np.ndarray] = {}
+
+    def _features(self, key: str, cloud: Cloud) -> np.ndarray:
+        if key not in self._cloud:
+            self._cloud[key] = self._extractor.CloudFeatures(cloud, key)
+        return self._cloud[key]
+
+    def Pair(self, obj: ObjectCloud, base_key: str, base_cloud: Cloud, is_area: bool):
+        return self._extractor.Combine(
+            self._features(f"object '{obj.name}'", obj.cloud_O),
+            self._features(base_key, base_cloud),
+            self._extractor.BaseHeight(base_cloud, is_area),
+        )
+
+
+def ScorePlacements(
+    objects: Sequence[ObjectCloud],
+    areas: Sequence[AreaCloud],
+    model,
+    config: ScorerConfig | None = None,
+    *,
+    progress: bool = False,
+) -> ScoringResult:
+    """Samples and scores the candidates of every object on every area (and on every other
+    object when `config.stacking`), returning them as the placement program's input.
+
+    `model` gives `StabilityLogPotential(F (n, D)) -> (n,)`, `SemanticLogPotential(F (n, 801))
+    -> (n,)`, `SemanticExtractor()` and `stability_feature_kind` (drake_place.learning's
+    PlacementModel). Objects that land on no area keep no direct candidate (the program then
+    names them as unplaceable)."""
+    config = config or ScorerConfig()
+    seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
+    kind = getattr(model, "stability_feature_kind", "single")
+    semantic = _SemanticCache(model)
+    footprints = [ConfigurationFootprints(o.cloud_O) for o in objects]
+    locations = [AreaLocations(a, config.location_spacing_m, config.seed) for a in areas]
+    direct_rows: list[dict] = []
+    num_scored = 0
+    pairs = [(i, r) for i in range(len(objects)) for r in range(len(areas))]
+    for i, r in tqdm(pairs, desc="scoring on areas", disable=not progress, unit="pair"):
+        obj, area = objects[i], areas[r]
+        start = time.perf_counter()
+        sampled = SampleDirect(
+            obj,
+            area,
+            locations[r],
+            spacing_m=config.location_spacing_m,
+            seed=config.seed,
+            configurations=config.configurations,
+        )
+        seconds["sample"] += time.perf_counter() - start
+        if sampled is None:
+            continue
+        c = sampled.candidates
+        start = time.perf_counter()
+        F = ComputeStabilityFeatures(obj.cloud_O, area.cloud_W, c.X_WO, kind=kind)
+        seconds["features"] += time.perf_counter() - start
+        start = time.perf_counter()
+        f_p = semantic.Pair(obj, f"area '{area.name}'", area.cloud_W, area.is_area)
+        seconds["semantic"] += time.perf_counter() - start
+        start = time.perf_counter()
+        s, p = _potentials(model, F, f_p)
+        seconds["score"] += time.perf_counter() - start
+        num_scored += len(c)
+        keep = np.argsort(-s, kind="stable")[: config.keep_per_pair]
+        direct_rows.append(
+            {
+                "object": np.full(len(keep), i),
+                "configuration": c.configuration[keep],
+                "area": np.full(len(keep), r),
+                "location": sampled.location[keep],
+                "stability": s[keep],
+                "preference": np.full(len(keep), p),
+                "X_WO": c.X_WO[keep],
+            }
+        )
+    direct = _concatenate(direct_rows, ("object", "configuration", "area", "location"))
+    stacked = {}
+    if config.stacking and len(objects) > 1:
+        stacked, stack_seconds, stack_scored = _ScoreStacks(
+            objects, footprints, direct, model, semantic, kind, config, progress
+        )
+        num_scored += stack_scored
+        for key, value in stack_seconds.items():
+            seconds[key] += value
+    stacked = stacked or _concatenate([], ("object", "configuration", "base", "base_config"))
+    problem = PlacementProblem(
+        objects=tuple(PlacementObject(o.name, footprints[i]) for i, o in enumerate(objects)),
+        areas=tuple(
+            PlacingArea(a.name, tuple(map(tuple, locations[r]))) for r, a in enumerate(areas)
+        ),
+        direct=DirectCandidates(
+            object_index=direct["object"],
+            configuration=direct["configuration"],
+            area_index=direct["area"],
+            location=direct["location"],
+            stability=direct["stability"],
+            preference=direct["preference"],
+        ),
+        stacked=StackedCandidates(
+            object_index=stacked["object"],
+            configuration=stacked["configuration"],
+            base_object=stacked["base"],
+            base_configuration=stacked["base_config"],
+            location=stacked["location"],
+            stability=stacked["stability"],
+            preference=stacked["preference"],
+        ),
+    )
+    ranked = RankedPlacements(
+        problem=problem,
+        X_WO_direct=direct["X_WO"],
+        X_BO_stacked=stacked["X_WO"],
+        X_OM={o.name: o.X_OM for o in objects},
+    )
+    return ScoringResult(ranked, seconds, num_scored)
+
+
+def _concatenate(rows: list[dict], int_keys: Sequence[str]) -> dict[str, np.ndarray]:
+    keys = (*int_keys, "location", "stability", "preference", "X_WO")
+    if not rows:
+        empty = {k: np.zeros(0, dtype=np.int64) for k in (*int_keys, "location")}
+        return empty | {
+            "stability": np.zeros(0),
+            "preference": np.zeros(0),
+            "X_WO": np.zeros((0, 4, 4)),
+        }
+    return {k: np.concatenate([r[k] for r in rows]) for k in keys}
+
+
+def _best_configurations(direct: dict, i: int, count: int) -> list[int]:
+    """Object i's `count` configurations with the best total on any area."""
+    rows = np.flatnonzero(direct["object"] == i)
+    if not len(rows):
+        return []
+    total = direct["stability"][rows] + direct["preference"][rows]
+    best: dict[int, float] = {}
+    for j, w in zip(direct["configuration"][rows], total, strict=True):
+        best[int(j)] = max(best.get(int(j), -np.inf), float(w))
+    return sorted(best, key=lambda j: -best[j])[:count]
+
+
+def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, progress):
+    """Stacked candidates: each object on the closest larger objects' stackable configurations,
+    one candidate (the best location) per (object, configuration, base, base configuration)."""
+    seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
+    area_of = [[c.projected_area_m2 for c in f] for f in footprints]
+    bases_of: list[list[tuple[int, int]]] = []
+    for r in range(len(objects)):
+        best = _best_configurations(direct, r, 24)
+        stackable = [t for t in best if footprints[r][t].supports_stacking]
+        bases_of.append([(r, t) for t in stackable[: config.stack_base_configurations]])
+    jobs = []
+    for i in range(len(objects)):
+        tops = _best_configurations(direct, i, config.stack_top_configurations)
+        if not tops:
+            continue
+        smallest_top = min(area_of[i][j] for j in tops)
+        larger = [
+            (area_of[r][t], r, t)
+            for r in range(len(objects))
+            if r != i
+            for r_, t in bases_of[r]
+            if area_of[r][t] > smallest_top
+        ]
+        larger.sort()
+        chosen_bases: list[int] = []
+        for _, r, t in larger:
+            if r not in chosen_bases:
+                if len(chosen_bases) == config.stack_bases_per_object:
+                    break
+                chosen_bases.append(r)
+            jobs.append((i, tops, r, t))
+    rows: list[dict] = []
+    num_scored = 0
+    for i, tops, r, t in tqdm(jobs, desc="scoring piles", disable=not progress, unit="pair"):
+        obj, base = objects[i], objects[r]
+        tops = [j for j in tops if area_of[r][t] > area_of[i][j]]
+        start = time.perf_counter()
+        base_cloud = StackBaseCloud(base, t)
+        sampled = SampleDirect(
+            obj,
+            AreaCloud(base.name, base_cloud, is_area=False),
+            AreaLocations(AreaCloud(base.name, base_cloud), config.stack_spacing_m, config.seed),
+            spacing_m=config.stack_spacing_m,
+            seed=config.seed,
+            configurations=tops,
+        )
+        seconds["sample"] += time.perf_counter() - start
+        if sampled is None:
+            continue
+        c = sampled.candidates
+        start = time.perf_counter()
+        F = ComputeStabilityFeatures(obj.cloud_O, base_cloud, c.X_WO, kind=kind)
+        seconds["features"] += time.perf_counter() - start
+        start = time.perf_counter()
+        # The per-cloud semantic features are rotation invariant: the base's own cloud serves.
+        f_p = semantic.Pair(obj, f"object '{base.name}'", base.cloud_O, False)
+        seconds["semantic"] += time.perf_counter() - start
+        start = time.perf_counter()
+        s, p = _potentials(model, F, f_p)
+        seconds["score"] += time.perf_counter() - start
+        num_scored += len(c)
+        for j in np.unique(c.configuration):
+            in_j = np.flatnonzero(c.configuration == j)
+            best = in_j[np.argmax(s[in_j])]
+            rows.append(
+                {
+                    "object": np.array([i]),
+                    "configuration": np.array([int(j)]),
+                    "base": np.array([r]),
+                    "base_config": np.array([t]),
+                    "location": np.array([int(sampled.location[best])]),
+                    "stability": s[[best]],
+                    "preference": np.array([p]),
+                    "X_WO": c.X_WO[[best]],
+                }
+            )
+    return (
+        _concatenate(rows, ("object", "configuration", "base", "base_config")) if rows else {},
+        seconds,
+        num_scored,
+    )
+
+
+def TopPlacements(ranked: RankedPlacements, object_name: str, n: int = 5) -> list[dict]:
+    """The `n` best direct placements of one object over all areas, best first: dicts with
+    object, base, rank, score (total log-potential), stability, semantic, translation and
+    quaternion_wxyz of the object's model frame in W, and configuration."""
+    from pydrake.math import RotationMatrix
+
+    problem = ranked.problem
+    i = problem.object_names.index(object_name)
+    rows = np.flatnonzero(problem.direct.object_index == i)
+    weight = problem.direct.weight[rows]
+    order = rows[np.argsort(-weight, kind="stable")][:n]
+    out = []
+    for rank, c in enumerate(order, start=1):
+        X_WM = ranked.ModelPose(object_name, ranked.X_WO_direct[c])
+        q = RotationMatrix(X_WM[:3, :3]).ToQuaternion()
+        out.append(
+            {
+                "object": object_name,
+                "base": problem.areas[problem.direct.area_index[c]].name,
+                "rank": rank,
+                "score": float(problem.direct.weight[c]),
+                "stability": float(problem.direct.stability[c]),
+                "semantic": float(problem.direct.preference[c]),
+                "configuration": int(problem.direct.configuration[c]),
+                "translation": [float(v) for v in X_WM[:3, 3]],
+                "quaternion_wxyz": [float(q.w()), float(q.x()), float(q.y()), float(q.z())],
+            }
+        )
+    return out
+
+
+class PlacementScorer(LeafSystem):
+    """Scores candidate placements of perceived objects on perceived areas (Sec. V, VII).
+
+    Input ports:
+      `object_clouds` (abstract PerceivedScene): segments; those of kind "object" are placed.
+      `area_clouds` (abstract PerceivedScene): segments; those of kind "area" are placing areas.
+      (Both may be connected to the same perception output.)
+    Output port:
+      `ranked_placements` (abstract RankedPlacements): the placement problem with every
+      candidate's pose and log-potentials (stability, semantic; the total is their sum), for
+      the PlacementPlanner. Cached: recomputed only when the clouds change.
+
+    Constructor: the learnt `model` (drake_place.learning.PlacementModel), a ScorerConfig, and
+    optionally `X_WM_start` (object name -> 4x4 pose of its model frame now), so that planned
+    poses are reported for the model frames rather than the clouds' centroid frames.
+    """
+
+    def __init__(
+        self,
+        model,
+        config: ScorerConfig | None = None,
+        X_WM_start: Mapping[str, np.ndarray] | None = None,
+    ):
+        super().__init__()
+        from drake_place.perception.perception_system import PerceivedScene
+
+        self._model = model
+        self._config = config or ScorerConfig()
+        self._X_WM_start = {k: np.asarray(v) for k, v in (X_WM_start or {}).items()}
+        self._objects_port = self.DeclareAbstractInputPort(
+            name="object_clouds", model_value=AbstractValue.Make(PerceivedScene())
+        )
+        self._areas_port = self.DeclareAbstractInputPort(
+            name="area_clouds", model_value=AbstractValue.Make(PerceivedScene())
+        )
+        self.DeclareAbstractOutputPort(
+            name="ranked_placements",
+            alloc=lambda: AbstractValue.Make(RankedPlacements()),
+            calc=self._CalcRankedPlacements,
+        )
+        self.last_seconds: dict[str, float] = {}
+
+    def _CalcRankedPlacements(self, context, output) -> None:
+        from drake_place.perception.segmentation import AREA, OBJECT
+
+        object_segments = self._objects_port.Eval(context).segments
+        area_segments = self._areas_port.Eval(context).segments
+        objects = [
+            ObjectCloud.FromWorldCloud(s.name, s.cloud, self._X_WM_start.get(s.name))
+            for s in object_segments
+            if s.kind == OBJECT
+        ]
+        areas = [AreaCloud(s.name, s.cloud) for s in area_segments if s.kind == AREA]
+        if not objects:
+            output.set_value(RankedPlacements())
+            return
+        result = ScorePlacements(objects, areas, self._model, self._config)
+        self.last_seconds = result.seconds
+        output.set_value(result.ranked)

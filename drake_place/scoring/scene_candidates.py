@@ -1,0 +1,162 @@
+"""Candidate placements of every object on every area and on every other object, as the placement
+program needs them (Sec. VII-D of the paper): configurations j with their footprints, locations k
+on a grid over each area, direct candidates t_ijrk and stacked candidates s_ijrtk, each with a pose.
+
+Frames: an object's cloud is expressed in its frame O (origin at the cloud's centroid, axes those
+of W when it was perceived; see `ObjectCloud`). Areas are clouds in W; an area's frame is W (its
+locations are world XY points). Configuration j rotates O by `CubeRotations()[j]`.
+
+Stacking: object r in configuration t is a base for object i when r's footprint in t is larger
+(the program's stacking order) and its top is a support (`SupportsStacking`). Object i is sampled
+on r's cloud rotated by R_t with O_r at the origin (the frame B of the pile's base); its poses
+X_BO are then moved with r's planned pose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from drake_place.cloud import Cloud, CloudError
+from drake_place.sampling import (
+    NUM_CONFIGURATIONS,
+    CandidateSet,
+    CubeRotations,
+    SampleLocations,
+    SamplePlacements,
+)
+from optimization.placement_problem import ObjectConfiguration
+
+
+@dataclass(frozen=True)
+class ObjectCloud:
+    """An object to place: its cloud in its frame O, and where O and its model frame M are."""
+
+    name: str
+    cloud_O: Cloud  # Points p_OP (m), centred on their centroid.
+    X_WO: np.ndarray = field(default_factory=lambda: np.eye(4))  # Where O is now (start pose).
+    X_OM: np.ndarray = field(default_factory=lambda: np.eye(4))  # The model frame M in O.
+
+    @staticmethod
+    def FromWorldCloud(name: str, cloud_W: Cloud, X_WM: np.ndarray | None = None) -> ObjectCloud:
+        """An object perceived in W: O is W translated to the cloud's centroid; `X_WM` (the
+        model frame's current pose, when known) gives X_OM, else M = O."""
+        cloud_W.require_valid(f"object '{name}' cloud", min_points=5)
+        X_WO = np.eye(4)
+        X_WO[:3, 3] = cloud_W.xyz.mean(axis=0)
+        X_OW = np.eye(4)
+        X_OW[:3, 3] = -X_WO[:3, 3]
+        X_OM = np.eye(4) if X_WM is None else X_OW @ np.asarray(X_WM, dtype=np.float64)
+        return ObjectCloud(name, cloud_W.transformed(X_OW), X_WO, X_OM)
+
+
+@dataclass(frozen=True)
+class AreaCloud:
+    """A placing area: its cloud in W."""
+
+    name: str
+    cloud_W: Cloud
+    is_area: bool = True  # False for the top of another object (semantic base height 0).
+
+
+def ConfigurationFootprints(cloud_O: Cloud, stack_height_ratio: float = 1.5):
+    """The 24 configurations' footprints: for each j, an ObjectConfiguration whose rectangle
+    (yaw 0, in W axes) is centred on the rotated cloud's centroid and holds all its XY points."""
+    rotations = CubeRotations()
+    configurations = []
+    for j in range(NUM_CONFIGURATIONS):
+        p = cloud_O.xyz @ rotations[j].T
+        p = p - p.mean(axis=0)
+        half = np.maximum(np.abs(p[:, :2]).max(axis=0), 1e-3)
+        configurations.append(
+            ObjectConfiguration(
+                half_extents_m=(float(half[0]), float(half[1])),
+                yaw_rad=0.0,
+                supports_stacking=SupportsStacking(p, stack_height_ratio),
+            )
+        )
+    return tuple(configurations)
+
+
+def SupportsStacking(
+    p_rotated: np.ndarray,
+    height_ratio: float = 1.5,
+    top_band_m: float = 0.01,
+    top_fraction: float = 0.3,
+) -> bool:
+    """Whether something may rest on an object whose points are `p_rotated` (n, 3): it is not
+    taller than `height_ratio` times its smaller horizontal size (not a book on its edge, nor a
+    glass standing on its stem's side), and the points within `top_band_m` of its top cover at
+    least `top_fraction` of its footprint's bounding box (a flat-ish top)."""
+    size = p_rotated.max(axis=0) - p_rotated.min(axis=0)
+    if size[2] > height_ratio * min(size[0], size[1]):
+        return False
+    top = p_rotated[p_rotated[:, 2] > p_rotated[:, 2].max() - top_band_m]
+    if len(top) < 3:
+        return False
+    top_size = top[:, :2].max(axis=0) - top[:, :2].min(axis=0)
+    return bool(top_size[0] * top_size[1] >= top_fraction * size[0] * size[1])
+
+
+@dataclass(frozen=True)
+class DirectCandidateSet:
+    """Candidates of one object on one area, with the area location each one is centred on."""
+
+    candidates: CandidateSet
+    location: np.ndarray  # (n,) index into the area's locations.
+
+
+def AreaLocations(area: AreaCloud, spacing_m: float, seed: int) -> np.ndarray:
+    """(L, 2) the area's locations k: cell centres of a `spacing_m` grid over its points (W)."""
+    return SampleLocations(area.cloud_W, spacing_m=spacing_m, jitter=False, seed=seed)
+
+
+def SampleDirect(
+    obj: ObjectCloud,
+    area: AreaCloud,
+    locations_xy: np.ndarray,
+    *,
+    spacing_m: float,
+    seed: int,
+    configurations=None,
+) -> DirectCandidateSet | None:
+    """Candidates of `obj` on `area` centred on the area's grid locations; None if the object
+    lands nowhere on it."""
+    try:
+        candidates = SamplePlacements(
+            obj.cloud_O,
+            area.cloud_W,
+            seed=seed,
+            spacing_m=spacing_m,
+            jitter=False,
+            configurations=configurations,
+        )
+    except CloudError:
+        return None
+    # The rotated cloud's centroid is over the location: O's origin is the centroid.
+    distance, location = cKDTree(locations_xy).query(candidates.X_WO[:, :2, 3])
+    keep = distance < 0.5 * spacing_m
+    if not keep.any():
+        return None
+    return DirectCandidateSet(candidates.select(np.flatnonzero(keep)), location[keep])
+
+
+def StackBaseCloud(base: ObjectCloud, configuration: int) -> Cloud:
+    """The cloud of `base` in configuration t, in the pile frame B (O_base at the origin)."""
+    X = np.eye(4)
+    X[:3, :3] = CubeRotations()[configuration]
+    return base.cloud_O.transformed(X)
+
+
+def ObjectFromModelCloud(name: str, cloud_M: Cloud, X_WM: np.ndarray | None = None) -> ObjectCloud:
+    """An object whose cloud is in its model frame M (sampled from its model, or a cloud file):
+    O is M translated to the cloud's centroid."""
+    cloud_M.require_valid(f"object '{name}' cloud", min_points=5)
+    X_OM = np.eye(4)
+    X_OM[:3, 3] = -cloud_M.xyz.mean(axis=0)
+    X_WM = np.eye(4) if X_WM is None else np.asarray(X_WM, dtype=np.float64)
+    X_MO = np.eye(4)
+    X_MO[:3, 3] = -X_OM[:3, 3]
+    return ObjectCloud(name, cloud_M.transformed(X_OM), X_WM @ X_MO, X_OM)

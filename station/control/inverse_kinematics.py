@@ -1,0 +1,375 @@
+"""Inverse kinematics of the pick-and-place poses, with Drake's `InverseKinematics`.
+
+For each object: pre-grasp, grasp, lift, pre-place, place, release and retreat gripper poses
+X_WG, each solved for the robot's joints with position and orientation constraints on the gripper
+frame G, the joint limits, and `AddMinimumDistanceLowerBoundConstraint` against the scene (not
+between the fingers and the object they grasp, nor for the object while it is carried, which the
+decision variables cannot move: the trajectories check it). Each pose is seeded from the
+previous one's solution. The grasp candidates are tried in order; when none works the pose is
+unreachable and `UnreachableError` names the object and the pose, so the caller can try the next
+placement of its plan (as the paper retried with the next-best placement).
+
+Frames: W world, O the object's body frame, G the gripper frame (z_G the approach direction).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.solvers import SnoptSolver, Solve, SolverOptions
+
+from station.control.grasps import Grasp
+from station.control.planning_scene import Collision, PlanningScene
+
+
+class UnreachableError(RuntimeError):
+    """No joint configuration reaches a gripper pose: names the object, the pose and why."""
+
+    def __init__(
+        self, object_name: str, pose: str, reason: str = "", attempts: Sequence[str] = ()
+    ):
+        self.object_name = object_name
+        self.pose = pose
+        self.reason = reason
+        self.attempts = list(attempts)  # One line per grasp tried: which pose failed and why.
+        message = f"{object_name}: the {pose} pose is unreachable"
+        super().__init__(message + (f" ({reason})" if reason else ""))
+
+
+POSE_NAMES = ("pre_grasp", "grasp", "lift", "pre_place", "place", "release", "retreat")
+
+
+@dataclass(frozen=True)
+class IkParams:
+    """Tolerances (m, rad), clearances (m) and retries of the inverse kinematics."""
+
+    position_tolerance_m: float = 0.001
+    angle_tolerance_rad: float = 0.005
+    # Least distance from the robot to the scene at free-space poses, and at the contact poses
+    # (grasp, place), where the object itself does not count.
+    clearance_m: float = 0.008
+    contact_clearance_m: float = 0.002
+    influence_m: float = 0.02
+    # Random restarts around the seed when the first solve fails.
+    restarts: int = 4
+    restart_spread_rad: float = 0.6
+
+
+@dataclass(frozen=True)
+class PickPlacePoses:
+    """The gripper poses X_WG of one pick-and-place, by name (see POSE_NAMES)."""
+
+    X_WG: dict[str, RigidTransform]
+
+
+def PickPlaceGripperPoses(
+    X_WO_start: RigidTransform,
+    X_WO_goal: RigidTransform,
+    grasp: Grasp,
+    X_GO_held: RigidTransform | None = None,
+    lift_m: float = 0.12,
+    pre_place_m: float = 0.1,
+    retreat_m: float = 0.1,
+) -> PickPlacePoses:
+    """The seven gripper poses of picking an object at X_WO_start with `grasp` and placing it at
+    X_WO_goal (held at X_GO_held, as measured in the hand, or else as the grasp says): the
+    pre-grasp stands back along -z_G; the lift and the pre-place are straight above the grasp and
+    the place (world z); the release is the place; the retreat backs off along -z_G from it."""
+    X_WG_grasp = X_WO_start @ grasp.X_OG
+    X_OG_held = grasp.X_OG if X_GO_held is None else X_GO_held.inverse()
+    X_WG_place = X_WO_goal @ X_OG_held
+    back = RigidTransform([0.0, 0.0, -grasp.pre_grasp_m])
+    return PickPlacePoses(
+        {
+            "pre_grasp": X_WG_grasp @ back,
+            "grasp": X_WG_grasp,
+            "lift": RigidTransform([0.0, 0.0, lift_m]) @ X_WG_grasp,
+            "pre_place": RigidTransform([0.0, 0.0, pre_place_m]) @ X_WG_place,
+            "place": X_WG_place,
+            "release": X_WG_place,
+            "retreat": X_WG_place @ RigidTransform([0.0, 0.0, -retreat_m]),
+        }
+    )
+
+
+@dataclass
+class IkStats:
+    """What the solves cost: number of solves, failures, wall time (s)."""
+
+    solves: int = 0
+    failures: int = 0
+    wall_s: float = 0.0
+    times_s: list[float] = field(default_factory=list)
+
+
+def SolveGripperPose(
+    scene: PlanningScene,
+    X_WG: RigidTransform,
+    q_seed: np.ndarray,
+    *,
+    with_base: bool = False,
+    clearance_m: float | None = None,
+    ignore: Sequence[str] = (),
+    params: IkParams = IkParams(),
+    rng: np.random.Generator | None = None,
+    object_name: str = "",
+    pose: str = "",
+    stats: IkStats | None = None,
+    base_target: np.ndarray | None = None,
+) -> np.ndarray:
+    """Solves for robot positions (arm joints, then base x, y, yaw if `with_base`) that put the
+    gripper frame G at X_WG, seeded from `q_seed`; every other position stays as set in the
+    scene. `clearance_m` None means no distance constraint. Raises UnreachableError."""
+    import time
+
+    start = time.perf_counter()
+    plant = scene.plant
+    free = scene.robot_indices(with_base)
+    q_now = scene.positions()
+    lower = plant.GetPositionLowerLimits()[free]
+    upper = plant.GetPositionUpperLimits()[free]
+    seeds = [np.clip(np.asarray(q_seed, dtype=float), lower, upper)]
+    rng = rng if rng is not None else np.random.default_rng(0)
+    for _ in range(params.restarts):
+        spread = np.full(len(free), params.restart_spread_rad)
+        if with_base:
+            spread[-3:] = (0.2, 0.2, 0.3)
+        seeds.append(np.clip(seeds[0] + rng.uniform(-spread, spread), lower, upper))
+    reason = ""
+    clearance_failed = False
+    if stats is not None:
+        stats.solves += 1
+    try:
+        with scene.Ignoring(ignore):
+            for seed in seeds:
+                # First without the distance constraint (fast); then, if that solution is too
+                # close to the scene, with it, seeded from there.
+                q = _solve_once(scene, X_WG, seed, q_now, free, None, params, base_target, with_base)
+                if q is None:
+                    if not clearance_failed:
+                        reason = "no solution satisfies the pose and joint limits"
+                    continue
+                if clearance_m is None:
+                    return q
+                collision = _closest(scene, q, q_now, free, clearance_m)
+                if collision is None:
+                    return q
+                if _is_hand(scene, collision):
+                    # The hand's pose is what is asked: no other arm configuration frees it.
+                    reason = f"the hand would touch {_other(scene, collision)}"
+                    break
+                q = _solve_once(
+                    scene, X_WG, q, q_now, free, clearance_m, params, base_target, with_base
+                )
+                if q is not None:
+                    return q
+                clearance_failed = True
+                reason = f"no solution keeps {clearance_m * 1000:.0f} mm from the scene"
+    finally:
+        scene.SetPositions(q_now)
+        if stats is not None:
+            elapsed = time.perf_counter() - start
+            stats.wall_s += elapsed
+            stats.times_s.append(elapsed)
+    if stats is not None:
+        stats.failures += 1
+    raise UnreachableError(object_name, pose, reason)
+
+
+def _solver_options() -> SolverOptions:
+    """Bounded effort: a pose that SNOPT cannot satisfy in this many iterations is treated as
+    unreachable from that seed (the next seed is tried)."""
+    options = SolverOptions()
+    options.SetOption(SnoptSolver().solver_id(), "Major iterations limit", 100)
+    options.SetOption(SnoptSolver().solver_id(), "Iterations limit", 4000)
+    return options
+
+
+def _closest(
+    scene: PlanningScene, q: np.ndarray, q_now: np.ndarray, free: np.ndarray, clearance_m: float
+) -> Collision | None:
+    q_all = q_now.copy()
+    q_all[free] = q
+    scene.SetPositions(q_all)
+    return scene.ClosestPair(clearance_m - 1e-3)
+
+
+def _is_hand(scene: PlanningScene, collision: Collision) -> bool:
+    hand = scene.robot.hand + "::"
+    return collision.body_A.startswith(hand) or collision.body_B.startswith(hand)
+
+
+def _other(scene: PlanningScene, collision: Collision) -> str:
+    robot = scene.robot.name
+    a, b = collision.body_A, collision.body_B
+    return b if a.startswith(robot) else a
+
+
+def _solve_once(
+    scene: PlanningScene,
+    X_WG: RigidTransform,
+    seed: np.ndarray,
+    q_now: np.ndarray,
+    free: np.ndarray,
+    clearance_m: float | None,
+    params: IkParams,
+    base_target: np.ndarray | None,
+    with_base: bool,
+) -> np.ndarray | None:
+    plant = scene.plant
+    ik = InverseKinematics(plant, scene.plant_context, with_joint_limits=True)
+    q = ik.q()
+    prog = ik.prog()
+    fixed = np.setdiff1d(np.arange(plant.num_positions()), free)
+    if fixed.size:
+        prog.AddBoundingBoxConstraint(q_now[fixed], q_now[fixed], q[fixed])
+    tol = params.position_tolerance_m
+    p = X_WG.translation()
+    ik.AddPositionConstraint(
+        frameB=scene.gripper_frame,
+        p_BQ=np.zeros(3),
+        frameA=plant.world_frame(),
+        p_AQ_lower=p - tol,
+        p_AQ_upper=p + tol,
+    )
+    ik.AddOrientationConstraint(
+        frameAbar=plant.world_frame(),
+        R_AbarA=X_WG.rotation(),
+        frameBbar=scene.gripper_frame,
+        R_BbarB=RotationMatrix(),
+        theta_bound=params.angle_tolerance_rad,
+    )
+    weights = np.ones(len(free))
+    target = seed.copy()
+    if with_base and base_target is not None:
+        weights[-3:] = 10.0
+        target[-3:] = base_target
+    prog.AddQuadraticErrorCost(np.diag(weights), target, q[free])
+    if clearance_m is not None:
+        ik.AddMinimumDistanceLowerBoundConstraint(clearance_m, params.influence_m)
+    guess = q_now.copy()
+    guess[free] = seed
+    result = Solve(prog, guess, _solver_options())
+    if not result.is_success():
+        return None
+    q_all = result.GetSolution(q)
+    # Check what was asked (the solver's tolerances are looser than ours).
+    scene.SetPositions(q_all)
+    X = scene.X_WG()
+    if np.linalg.norm(X.translation() - p) > 2 * tol:
+        return None
+    angle = X.rotation().InvertAndCompose(X_WG.rotation()).ToAngleAxis().angle()
+    if angle > 2 * params.angle_tolerance_rad:
+        return None
+    if clearance_m is not None:
+        closest = scene.ClosestPair(clearance_m - 1e-3)
+        if closest is not None:
+            return None
+    return q_all[free]
+
+
+@dataclass(frozen=True)
+class PickPlaceConfigurations:
+    """Robot positions at each pose of one pick-and-place (POSE_NAMES), the grasp used, the
+    gripper poses and the object's pose in the gripper X_GO assumed."""
+
+    grasp: Grasp
+    poses: PickPlacePoses
+    q: dict[str, np.ndarray]
+    X_GO: RigidTransform
+
+
+def SolvePickAndPlace(
+    scene: PlanningScene,
+    object_name: str,
+    X_WO_goal: RigidTransform,
+    grasps: Sequence[Grasp],
+    q_start: np.ndarray,
+    *,
+    base: str = "",
+    params: IkParams = IkParams(),
+    rng: np.random.Generator | None = None,
+    stats: IkStats | None = None,
+    X_WO_start: RigidTransform | None = None,
+    pick_only: bool = False,
+    place_only: tuple[Grasp, np.ndarray, RigidTransform] | None = None,
+) -> PickPlaceConfigurations:
+    """Solves the seven poses of moving `object_name` from its pose in the scene (or X_WO_start)
+    to X_WO_goal, trying `grasps` in order, each pose seeded from the previous one (the first
+    from `q_start`). `base` is what the object is put on (its contact there does not count).
+    With `place_only` = (grasp, q_lift, X_GO) only pre-place..retreat are solved, from the lift,
+    with the object held at X_GO (as measured in the hand). Raises UnreachableError naming the
+    object and the pose that failed for the last grasp."""
+    X_WO_start = X_WO_start if X_WO_start is not None else scene.X_WO(object_name)
+    if place_only is not None:
+        grasp, q_lift, X_GO = place_only
+        candidates = [grasp]
+    else:
+        candidates = list(grasps)
+    if not candidates:
+        raise UnreachableError(object_name, "grasp", "no grasp of this object for this hand")
+    failure: UnreachableError | None = None
+    attempts: list[str] = []
+    hand_open = np.asarray(scene.robot.hand_open_positions, dtype=float)
+    for grasp in candidates:
+        X_GO = grasp.X_OG.inverse() if place_only is None else place_only[2]
+        poses = PickPlaceGripperPoses(X_WO_start, X_WO_goal, grasp, X_GO)
+        q: dict[str, np.ndarray] = {}
+        hand_closed = np.asarray(grasp.command.contact_positions, dtype=float)
+
+        def solve(name, seed, clearance, ignore=(), _poses=poses):
+            return SolveGripperPose(
+                scene,
+                _poses.X_WG[name],
+                seed,
+                clearance_m=clearance,
+                ignore=ignore,
+                params=params,
+                rng=rng,
+                object_name=object_name,
+                pose=name,
+                stats=stats,
+            )
+
+        try:
+            if place_only is None:
+                scene.SetHandPositions(hand_open)
+                q["pre_grasp"] = solve("pre_grasp", q_start, params.clearance_m)
+                q["grasp"] = solve(
+                    "grasp", q["pre_grasp"], params.contact_clearance_m, [object_name]
+                )
+                scene.SetHandPositions(hand_closed)
+                with scene.Carrying(object_name, X_GO, check=False):
+                    q["lift"] = solve("lift", q["grasp"], params.contact_clearance_m)
+            else:
+                q["lift"] = q_lift
+            if not pick_only:
+                scene.SetHandPositions(hand_closed)
+                with scene.Carrying(object_name, X_GO, check=False):
+                    q["pre_place"] = solve("pre_place", q["lift"], params.clearance_m)
+                    q["place"] = solve(
+                        "place", q["pre_place"], params.contact_clearance_m, [base] if base else []
+                    )
+                q["release"] = q["place"]
+                scene.SetHandPositions(hand_open)
+                scene.SetObjectPose(object_name, X_WO_goal)
+                try:
+                    q["retreat"] = solve(
+                        "retreat", q["place"], params.contact_clearance_m, [object_name]
+                    )
+                finally:
+                    scene.SetObjectPose(object_name, X_WO_start)
+            return PickPlaceConfigurations(grasp=grasp, poses=poses, q=q, X_GO=X_GO)
+        except UnreachableError as e:
+            attempts.append(f"grasp {grasp.name}: {e.pose}: {e.reason}")
+            failure = UnreachableError(
+                object_name, e.pose, f"grasp {grasp.name}: {e.reason}", attempts
+            )
+        finally:
+            scene.SetHandPositions(hand_open)
+    assert failure is not None
+    raise failure

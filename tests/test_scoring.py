@@ -1,0 +1,200 @@
+"""The placement scorer: footprints, frames, candidates on areas and on objects, the scorer system
+feeding the planner, and models from users' meshes."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from drake_place.cloud import Cloud
+from drake_place.features.semantic_features import FpfhVocabulary, SemanticFeatureExtractor
+from drake_place.features.stability_features import feature_names
+from drake_place.sampling import CubeRotations
+from drake_place.scoring.placement_scorer import (
+    PlacementScorer,
+    ScorePlacements,
+    ScorerConfig,
+    TopPlacements,
+)
+from drake_place.scoring.scene_candidates import (
+    AreaCloud,
+    ConfigurationFootprints,
+    ObjectCloud,
+    ObjectFromModelCloud,
+    SupportsStacking,
+)
+from optimization.placement_planner_system import PlacementPlanner
+from optimization.plan_checker import CheckPlan
+from optimization.solve_placement import SolvePlacement
+
+
+def _box_cloud(size, spacing=0.01, seed=0) -> Cloud:
+    """Surface points of an axis-aligned box centred at the origin."""
+    mesh = trimesh.creation.box(extents=size)
+    n = int(mesh.area / spacing**2)
+    points, faces = trimesh.sample.sample_surface_even(mesh, n, seed=seed)
+    return Cloud(points, normals=mesh.face_normals[faces])
+
+
+def _table_cloud(size=(0.6, 0.4), z=0.7, spacing=0.01) -> Cloud:
+    x, y = np.meshgrid(
+        np.arange(-size[0] / 2, size[0] / 2 + 1e-9, spacing),
+        np.arange(-size[1] / 2, size[1] / 2 + 1e-9, spacing),
+    )
+    xyz = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, z)])
+    return Cloud(xyz, normals=np.tile([0.0, 0.0, 1.0], (len(xyz), 1)))
+
+
+class FallingDistanceModel:
+    """A test double of the learnt model: stability is minus the contact falling distance (the
+    first stability feature), preference a constant per base height."""
+
+    stability_feature_kind = "single"
+
+    def __init__(self, vocabulary_clouds):
+        self._vocabulary = FpfhVocabulary(4, random_state=0).fit(vocabulary_clouds)
+        self._falling = feature_names("single").index("contact_falling_distance_m")
+
+    def StabilityLogPotential(self, F):
+        return -100.0 * F[:, self._falling]
+
+    def SemanticLogPotential(self, F):
+        return np.zeros(len(F))
+
+    def SemanticExtractor(self):
+        return SemanticFeatureExtractor(self._vocabulary, zernike_grid_size=16)
+
+
+@pytest.fixture(scope="module")
+def boxes_on_table():
+    small = ObjectFromModelCloud("small_box", _box_cloud((0.08, 0.06, 0.04)))
+    large = ObjectFromModelCloud("large_box", _box_cloud((0.2, 0.16, 0.03)))
+    table = AreaCloud("table", _table_cloud())
+    model = FallingDistanceModel([small.cloud_O, large.cloud_O])
+    config = ScorerConfig(location_spacing_m=0.1, configurations=(0, 5, 10), seed=0)
+    result = ScorePlacements([small, large], [table], model, config)
+    return small, large, table, model, config, result
+
+
+def test_footprint_holds_the_rotated_cloud_and_its_area_is_the_box_face():
+    cloud = _box_cloud((0.2, 0.1, 0.05))
+    footprints = ConfigurationFootprints(cloud)
+    R = CubeRotations()
+    for j, f in enumerate(footprints):
+        p = cloud.xyz @ R[j].T
+        p -= p.mean(axis=0)
+        assert np.all(np.abs(p[:, :2]) <= np.array(f.half_extents_m) + 1e-9)
+    areas = sorted({round(f.projected_area_m2, 3) for f in footprints})
+    assert areas == pytest.approx([0.005, 0.01, 0.02], abs=1.5e-3)
+
+
+def test_flat_plate_supports_stacking_but_not_on_its_edge():
+    plate = _box_cloud((0.2, 0.2, 0.02)).xyz
+    assert SupportsStacking(plate)
+    assert not SupportsStacking(plate[:, [0, 2, 1]])  # Standing on its edge.
+
+
+def test_object_frames_round_trip_to_the_model_frame():
+    rng = np.random.default_rng(0)
+    cloud_M = Cloud(rng.normal(size=(50, 3)) * 0.05 + [0.3, 0.0, 0.1])
+    X_WM = np.eye(4)
+    X_WM[:3, :3] = CubeRotations()[7]
+    X_WM[:3, 3] = [1.0, 2.0, 3.0]
+    obj = ObjectFromModelCloud("o", cloud_M, X_WM)
+    np.testing.assert_allclose(obj.cloud_O.xyz.mean(axis=0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(obj.X_WO @ obj.X_OM, X_WM, atol=1e-12)
+    cloud_W = cloud_M.transformed(X_WM)
+    perceived = ObjectCloud.FromWorldCloud("o", cloud_W, X_WM)
+    np.testing.assert_allclose(perceived.X_WO @ perceived.X_OM, X_WM, atol=1e-12)
+    # The cloud frame's points map back onto the world cloud.
+    np.testing.assert_allclose(perceived.cloud_O.transformed(perceived.X_WO).xyz, cloud_W.xyz)
+
+
+def test_direct_candidates_rest_on_the_table_at_their_locations(boxes_on_table):
+    small, large, table, _, config, result = boxes_on_table
+    ranked = result.ranked
+    problem = ranked.problem
+    assert len(problem.direct) > 0
+    locations = np.array(problem.areas[0].locations_xy_m)
+    objects = [small, large]
+    for c in range(len(problem.direct)):
+        obj = objects[problem.direct.object_index[c]]
+        X = ranked.X_WO_direct[c]
+        placed = obj.cloud_O.xyz @ X[:3, :3].T + X[:3, 3]
+        assert placed[:, 2].min() == pytest.approx(0.7, abs=2e-3)  # Lowered onto the top.
+        np.testing.assert_allclose(
+            X[:2, 3], locations[problem.direct.location[c]], atol=0.5 * config.location_spacing_m
+        )
+        assert problem.direct.configuration[c] in config.configurations
+
+
+def test_stacked_candidate_puts_the_small_box_on_the_large_one(boxes_on_table):
+    small, large, _, _, _, result = boxes_on_table
+    ranked = result.ranked
+    stacked = ranked.problem.stacked
+    assert len(stacked) > 0
+    # Only the smaller footprint goes on the larger one (the program's stacking order).
+    assert set(stacked.object_index.tolist()) == {0}
+    assert set(stacked.base_object.tolist()) == {1}
+    c = 0
+    X_BO = ranked.X_BO_stacked[c]
+    t = stacked.base_configuration[c]
+    base = large.cloud_O.xyz @ CubeRotations()[t].T
+    top = small.cloud_O.xyz @ X_BO[:3, :3].T + X_BO[:3, 3]
+    assert top[:, 2].min() == pytest.approx(base[:, 2].max(), abs=2e-3)
+
+
+def test_planner_system_returns_a_feasible_plan_with_poses(boxes_on_table):
+    from pydrake.common.value import AbstractValue
+
+    _, _, _, _, _, result = boxes_on_table
+    planner = PlacementPlanner(solver="exact", top_k=None)
+    context = planner.CreateDefaultContext()
+    planner.GetInputPort("ranked_placements").FixValue(context, AbstractValue.Make(result.ranked))
+    plan = planner.GetOutputPort("plan").Eval(context)
+    assert {p.object for p in plan.placements} == {"small_box", "large_box"}
+    assert CheckPlan(result.ranked.problem, plan) == []
+    poses = result.ranked.PlannedPoses(plan)
+    for p in plan.placements:
+        assert p.X_WO is not None
+        np.testing.assert_allclose(p.X_WO, result.ranked.ModelPose(p.object, poses[p.object]))
+    # The same plan as the program called directly.
+    direct = SolvePlacement(result.ranked.problem, solver="exact", top_k=None)
+    assert direct.objective == pytest.approx(plan.objective)
+
+
+def test_top_placements_are_sorted_and_give_unit_quaternions(boxes_on_table):
+    _, _, _, _, _, result = boxes_on_table
+    top = TopPlacements(result.ranked, "small_box", 4)
+    assert [p["rank"] for p in top] == [1, 2, 3, 4]
+    scores = [p["score"] for p in top]
+    assert scores == sorted(scores, reverse=True)
+    for p in top:
+        assert np.linalg.norm(p["quaternion_wxyz"]) == pytest.approx(1.0)
+        assert p["base"] == "table"
+
+
+def test_scorer_system_ports_and_output(boxes_on_table):
+    from pydrake.common.value import AbstractValue
+
+    from drake_place.perception.perception_system import PerceivedScene
+    from drake_place.perception.segmentation import AREA, OBJECT, Segment
+
+    small, _, table, model, config, _ = boxes_on_table
+    scorer = PlacementScorer(model, config)
+    assert [scorer.get_input_port(i).get_name() for i in range(2)] == [
+        "object_clouds",
+        "area_clouds",
+    ]
+    context = scorer.CreateDefaultContext()
+    scene = PerceivedScene(
+        (
+            Segment("small_box", OBJECT, small.cloud_O.transformed(small.X_WO)),
+            Segment("table", AREA, table.cloud_W),
+        )
+    )
+    scorer.GetInputPort("object_clouds").FixValue(context, AbstractValue.Make(scene))
+    scorer.GetInputPort("area_clouds").FixValue(context, AbstractValue.Make(scene))
+    ranked = scorer.GetOutputPort("ranked_placements").Eval(context)
+    assert ranked.problem.object_names == ["small_box"]
+    assert ranked.problem.area_names == ["table"]
+    assert len(ranked.problem.direct) > 0
