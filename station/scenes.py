@@ -365,6 +365,22 @@ SCENES: tuple[SceneSpec, ...] = (
         staging_asset="flat_surface_desk_1",
     ),
     SceneSpec(
+        "kitchen_corner",
+        "The demo: PANDA in a small kitchen corner; plates for the dish rack, a martini glass "
+        "for the stemware holder, a mug and a bowl for the table.",
+        "panda",
+        (
+            AreaPlacement("table", "flat_surface_table_1", xy=(0.35, 0.75)),
+            AreaPlacement("dish_rack", "dish_rack_spikes_1", "table::surface", (-0.25, -0.22), 0),
+            AreaPlacement(
+                "stemware_holder", "stemware_holder_rails_1", "table::surface", (0.22, -0.24), 0
+            ),
+        ),
+        ("plate_1", "plate_2", "martini_glass_1", "mug_1", "bowl_1"),
+        staging=((0.35, -0.65, 0.0),),
+        staging_asset="flat_surface_desk_1",
+    ),
+    SceneSpec(
         "starter_polar",
         "POLAR (WAM on a mobile base) beside a table, a cup and a plate.",
         "polar",

@@ -29,12 +29,17 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.schema import Transform
-from pydrake.geometry import Meshcat, Rgba
+from pydrake.geometry import Meshcat, Rgba, Role
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.sensors import CameraConfig
 
 from drake_place.cloud import Cloud
-from drake_place.perception.model_points import ModelGeometryError, SampleModelSurface
+from drake_place.perception.model_points import (
+    ModelGeometryError,
+    SampleFrameSurface,
+    SampleModelSurface,
+)
 from drake_place.perception.perception_system import (
     AddPerceptionSystem,
     PerceivedScene,
@@ -52,7 +57,7 @@ from drake_place.perception.segmentation import (
 from station.builder import MakeStation
 from station.robots import KinectCameraConfig
 from station.scenario import ObjectInstance, Scenario, ScenarioError
-from station.sensors import ScanViewPoses, WorldCameraConfig
+from station.sensors import LookAtPose, ScanViewPoses, WorldCameraConfig
 
 _LOG = logging.getLogger(__name__)
 
@@ -146,6 +151,48 @@ def _perceive_station(
     return diagram.GetOutputPort("segments").Eval(context)
 
 
+def AreaBoundingBox(station, area: str) -> tuple[np.ndarray, np.ndarray]:
+    """(min, max) corners (m, in W) of the default-pose geometry of area model `area`."""
+    plant = station.plant
+    context = plant.CreateDefaultContext()
+    inspector = station.diagram.GetSubsystemByName("scene_graph").model_inspector()
+    instance = plant.GetModelInstanceByName(area)
+    points = []
+    for index in plant.GetBodyIndices(instance):
+        body = plant.get_body(index)
+        frame_id = plant.GetBodyFrameIdIfExists(index)
+        if frame_id is None or not inspector.GetGeometries(frame_id, Role.kPerception):
+            continue
+        cloud = SampleFrameSurface(inspector, frame_id, 0.03, 0, area)
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        points.append(X_WB.multiply(cloud.xyz.T).T)
+    if not points:
+        raise ScenarioError(f"area '{area}' has no visible geometry")
+    p = np.concatenate(points)
+    return p.min(axis=0), p.max(axis=0)
+
+
+def SurveyCameras(station, scenario: Scenario) -> dict[str, CameraConfig]:
+    """One Kinect per area of `station` (named `survey_AREA`), looking at the centre of the
+    area's bounding box from the robot's side, SCAN_ELEVATION_DEG above the horizontal, far
+    enough to see the whole box."""
+    p_WR = np.asarray(scenario.robot.X_WB.GetDeterministicValue().translation())
+    cameras = {}
+    for area in station.area_names:
+        lo, hi = AreaBoundingBox(station, area)
+        centre, size = (lo + hi) / 2, float(np.linalg.norm(hi - lo))
+        towards = p_WR[:2] - centre[:2]
+        towards = towards / np.linalg.norm(towards) if np.linalg.norm(towards) > 1e-6 else [-1.0, 0]
+        elevation = np.radians(SCAN_ELEVATION_DEG)
+        direction = np.array([*(np.cos(elevation) * np.asarray(towards)), np.sin(elevation)])
+        eye = centre + direction * max(1.4, 1.2 * size)
+        name = f"survey_{area}"
+        cameras[name] = WorldCameraConfig(
+            KinectCameraConfig(name, "world"), name, LookAtPose(eye, centre)
+        )
+    return cameras
+
+
 def PerceiveScenario(
     scenario: Scenario,
     *,
@@ -155,11 +202,13 @@ def PerceiveScenario(
     config: PreprocessConfig | None = None,
     package_xmls: Sequence[Path] = (),
     source: str = "scenario",
+    survey_areas: bool = True,
 ) -> Perception:
     """Renders the scenario's cameras and the objects' scans; returns one cloud per object (fused
     from `num_views` views) and per area (from the scene's cameras), in W. `noise` and `seed`,
     when given, override `scenario.sensor_noise.enabled` and `scenario.random_seed`. Raises
-    ScenarioError (naming `source`) when the scenario cannot be built."""
+    ScenarioError (naming `source`) when the scenario cannot be built. `survey_areas` adds one
+    Kinect per area (see SurveyCameras) so that areas out of the robot's view are seen too."""
     config = config or PreprocessConfig()
     seconds: dict[str, float] = {}
     scenario = copy.deepcopy(scenario)
@@ -168,10 +217,20 @@ def PerceiveScenario(
     if seed is not None:
         scenario.random_seed = int(seed)
 
-    # Areas: the scene station's cameras, one view each.
+    # Areas: the scene station's cameras, one view each, plus (with `survey_areas`) one survey
+    # Kinect looking at each area from the robot's side, as the paper's robot turned to look.
     start = time.perf_counter()
     scene = MakeStation(scenario, package_xmls=package_xmls, source=source)
-    area_views = [StationCameraView(scene.diagram, c, scene.area_names) for c in scene.camera_names]
+    survey: dict[str, str] = {}
+    if survey_areas and scene.area_names:
+        cameras = SurveyCameras(scene, scenario)
+        survey = {name: area for area, name in zip(scene.area_names, cameras, strict=True)}
+        scenario.cameras = dict(scenario.cameras) | cameras
+        scene = MakeStation(scenario, package_xmls=package_xmls, source=source)
+    area_views = [
+        StationCameraView(scene.diagram, c, (survey[c],) if c in survey else scene.area_names)
+        for c in scene.camera_names
+    ]
     seconds["build_scene"] = time.perf_counter() - start
     start = time.perf_counter()
     areas = PerceivedScene(missing=scene.area_names)

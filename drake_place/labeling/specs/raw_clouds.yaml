@@ -1,6 +1,7 @@
 # The paper's raw-point-cloud dataset (Sec. VIII-B, Table V): dish racks, the stemware holder,
 # the closet rod with hangers, pen and cup holders; features from the simulated noisy Kinect
-# clouds (objects fused from 5 views, areas from one view).
+# clouds (objects fused from 5 views, areas from one view). The paper's tuning fork is left out:
+# its prongs are too thin for the simulated Kinect to see (fewer than 30 points from 5 views).
 name: raw_clouds
 kind: stability
 seed: 0
@@ -13,7 +14,7 @@ pairs:
   areas: [stemware_holder_rails_2]
 - objects: [hanger_1, hanger_2]
   areas: [hanging_rod_closet_1]
-- objects: [pen_1, pen_2, spoon_2, tuning_fork_2]
+- objects: [pen_1, pen_2, spoon_2, pen_3]
   areas: [pen_holder_cup_2]
 placements_per_pair: 1800
 shard_size: 100
