@@ -17,7 +17,8 @@ SUDO := $(shell if [ "$$(id -u)" != "0" ] && command -v sudo >/dev/null 2>&1; th
 demo: setup
 	$(VENV)/bin/drake-place demo $(ARGS)
 
-test: setup
+# The browser tests (real headless Chromium) are part of it: browser-deps installs Chromium.
+test: setup browser-deps
 	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
 
 test-slow: setup
@@ -46,6 +47,22 @@ system-deps:
 	  $(SUDO) apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
+
+# Debian's chromium for the browser tests (tests/test_browser.py), only when no Chromium is on
+# PATH: about 120 MB to download, 400 MB installed.
+.PHONY: browser-deps test-browser
+browser-deps:
+	@if ! command -v chromium >/dev/null 2>&1 && ! command -v chromium-browser >/dev/null 2>&1 \
+	    && ! command -v google-chrome >/dev/null 2>&1; then \
+	  echo "Installing system packages: chromium"; \
+	  $(SUDO) apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends chromium; \
+	fi
+
+# Written Meshcat pages opened in headless Chromium (they also run in `make test` when Chromium
+# is installed, and are skipped when it is not).
+test-browser: setup browser-deps
+	$(PY) -m pytest -m browser $(PYTEST_ARGS)
 
 $(STAMP): pyproject.toml
 	@[ -x $(PY) ] || $(PYTHON) -m venv $(VENV)

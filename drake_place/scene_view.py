@@ -12,6 +12,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context
 
 from drake_place.errors import UserError
+from drake_place.visualization.offline_html import WriteOfflineHtml
 from station.builder import MakeStation, Station
 from station.scenario import LoadScenario, Scenario, ScenarioError, ScenarioPath
 
@@ -86,11 +87,11 @@ def PublishStation(station: Station) -> None:
 
 
 def WriteStaticHtml(meshcat: Meshcat, path: Path) -> Path:
-    """Writes Meshcat's current scene (and recording, if any) as one HTML file."""
+    """Writes Meshcat's current scene (and recording, if any) as one self-contained HTML file
+    that replays with no network (drake_place.visualization.offline_html)."""
     path = Path(path)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(meshcat.StaticHtml())
+        WriteOfflineHtml(meshcat, path)
     except OSError as e:
         raise UserError(f"{path}: cannot write the HTML file ({e.strerror})") from e
     return path

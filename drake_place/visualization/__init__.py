@@ -1,0 +1,41 @@
+"""Meshcat views of each pipeline stage, stepping through them, and offline HTML recordings."""
+
+from drake_place.visualization.offline_html import (
+    OfflineHtml,
+    RemoteReferences,
+    WriteOfflineHtml,
+)
+from drake_place.visualization.stage_views import (
+    STAGES,
+    CandidateView,
+    ClearStage,
+    PaletteColour,
+    ScoreColours,
+    SetStageVisible,
+    ShowCandidates,
+    ShowPlan,
+    ShowSegmentedClouds,
+    ShowTrajectory,
+    StagePath,
+)
+from drake_place.visualization.step_through import NEXT_STAGE, ClickButton, StepThrough
+
+__all__ = [
+    "NEXT_STAGE",
+    "STAGES",
+    "CandidateView",
+    "ClearStage",
+    "ClickButton",
+    "OfflineHtml",
+    "PaletteColour",
+    "RemoteReferences",
+    "ScoreColours",
+    "SetStageVisible",
+    "ShowCandidates",
+    "ShowPlan",
+    "ShowSegmentedClouds",
+    "ShowTrajectory",
+    "StagePath",
+    "StepThrough",
+    "WriteOfflineHtml",
+]
