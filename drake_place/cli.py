@@ -22,7 +22,11 @@ COMMANDS = [
     "drake_place.commands.dataset",
     "drake_place.commands.demo",
     "drake_place.commands.perceive",
+    "drake_place.commands.train",
     "drake_place.commands.evaluate",
+    "drake_place.commands.place",
+    "drake_place.commands.solve",
+    "drake_place.commands.run",
 ]
 
 

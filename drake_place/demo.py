@@ -1,9 +1,7 @@
-"""The main job on the embedded default scenario.
-
-Until the perception, scoring, planning and execution stages land, the demo builds the default
-station, simulates it for the scenario's duration with the robot holding its pose, and writes the
-Meshcat recording as a self-contained HTML page.
-"""
+"""The main job on the embedded default scenario (`kitchen_corner`): PANDA perceives plates, a
+martini glass, a mug and a bowl with the simulated Kinect, scores every placement with the
+default model, solves the placement program, and carries the plan out, with Meshcat live and a
+self-contained HTML recording written at the end."""
 
 from __future__ import annotations
 
@@ -12,9 +10,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from drake_place.meshcat_session import StartMeshcat
-from drake_place.scene_view import BuildStation, LoadUserScenario, SimulateStation, WriteStaticHtml
+from drake_place.scene_view import LoadUserScenario, WriteStaticHtml
 
-DEFAULT_SCENARIO = "starter"
+DEFAULT_SCENARIO = "kitchen_corner"
 
 
 @dataclass
@@ -44,29 +42,44 @@ def RunDemo(
     port: int | None = None,
     html_path: Path | None = Path("out/demo.html"),
     on_meshcat_ready=None,
+    model_path: Path | None = None,
+    max_objects: int | None = None,
+    only_objects: list[str] | None = None,
+    seed: int = 0,
+    step: bool = False,
+    solver: str = "lp",
 ) -> DemoResult:
-    """Runs the demo; `on_meshcat_ready(url)` is called as soon as Meshcat listens."""
-    timings = {}
+    """Runs the demo; `on_meshcat_ready(url)` is called as soon as Meshcat listens.
+    `max_objects` keeps the scenario's first objects only (a quick run)."""
+    from drake_place.errors import UserError
+    from drake_place.run_scenario import RunScenario
+    from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from drake_place.visualization import StepThrough
+
     start = time.perf_counter()
     scenario, source = LoadUserScenario(scenario_name, scenario_text)
+    if only_objects is not None:
+        names = [o.name for o in scenario.objects]
+        unknown = sorted(set(only_objects) - set(names))
+        if unknown:
+            raise UserError(f"--objects: {unknown} are not objects of {scenario_name} ({names})")
+        scenario.objects = [o for o in scenario.objects if o.name in only_objects]
+    if max_objects is not None:
+        scenario.objects = scenario.objects[:max_objects]
+    model = LoadPlacementModelForUser(model_path)
     meshcat = StartMeshcat(port) if use_meshcat else None
     if meshcat is not None and on_meshcat_ready is not None:
         on_meshcat_ready(meshcat.web_url())
-    station = BuildStation(scenario, source, meshcat)
-    timings["build_s"] = time.perf_counter() - start
-    summary = SimulateStation(station, scenario.simulation_duration, meshcat)
-    timings["simulate_s"] = summary.wall_s
-    timings["simulated_s"] = summary.simulated_s
-    result = DemoResult(scenario=scenario_name, robot=scenario.robot.kind, timings=timings)
-    plant = station.plant
-    context = plant.CreateDefaultContext()
-    for name in station.object_names:
-        body = plant.GetBodyByName("body", plant.GetModelInstanceByName(name))
-        p = body.EvalPoseInWorld(context).translation()
-        result.objects.append({"name": name, "start_translation": [float(x) for x in p]})
+    stepper = StepThrough(meshcat, enabled=step)
+    result = RunScenario(
+        scenario, model, meshcat=meshcat, solver=solver, seed=seed, source=source, step=stepper
+    )
+    timings = dict(result.timings)
+    demo = DemoResult(scenario=scenario_name, robot=scenario.robot.kind, timings=timings)
+    demo.objects = result.Summary()["objects"]
     if meshcat is not None:
-        result.meshcat_url = meshcat.web_url()
+        demo.meshcat_url = meshcat.web_url()
         if html_path is not None:
-            result.html = str(WriteStaticHtml(meshcat, html_path))
+            demo.html = str(WriteStaticHtml(meshcat, html_path))
     timings["total_s"] = time.perf_counter() - start
-    return result
+    return demo

@@ -216,7 +216,8 @@ def utensil_organizer(name: str, rng: np.random.Generator) -> AreaModel:
 
 def stemware_holder(name: str, rng: np.random.Generator) -> AreaModel:
     """Free-standing frame with slotted rails at the top: a glass hangs upside down, its foot
-    resting on two rails, its stem through the gap."""
+    resting on two rails, its stem through the gap. The rails are cantilevered from a back beam
+    (+x) on two posts; the slots are open at the front (-x), where a glass slides in."""
     rails = int(rng.integers(2, 4))
     gap = rng.uniform(0.012, 0.016)
     rail_w = 0.025
@@ -225,11 +226,13 @@ def stemware_holder(name: str, rng: np.random.Generator) -> AreaModel:
     pitch = 0.12
     width = rails * pitch
     parts = [gp.box("foot", [0, 0, 0.01], (length, width + 0.05, 0.02))]
+    # The back (+x): a post at each side and a beam the rails hang from. The front (-x) is open:
+    # every slot is entered there, the glass sliding in with its foot above the rails.
     for side in (-1, 1):
-        parts.append(gp.box(f"post{side}", [side * length / 2, 0, h / 2], (0.02, 0.04, h)))
         parts.append(
-            gp.box(f"beam{side}", [side * length / 2, 0, h + 0.01], (0.02, width + 0.05, 0.02))
+            gp.box(f"post{side}", [length / 2, side * (width + 0.01) / 2, h / 2], (0.02, 0.04, h))
         )
+    parts.append(gp.box("beam", [length / 2, 0, h + 0.011], (0.02, width + 0.05, 0.022)))
     for k in range(rails):
         y = (k - (rails - 1) / 2) * pitch
         for side in (-1, 1):

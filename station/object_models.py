@@ -125,11 +125,20 @@ def _palette(rng: np.random.Generator) -> sdf.Rgba:
 
 
 def _assemble(
-    name, category, parts, density, rgba, preferred, comment, rest=(0.0, 0.0, 0.0), params=None
+    name,
+    category,
+    parts,
+    density,
+    rgba,
+    preferred,
+    comment,
+    rest=(0.0, 0.0, 0.0),
+    params=None,
+    proximity: str | None = None,
 ) -> ObjectModel:
     parts = _on_ground(parts)
     inertia = gp.inertia_of(parts, density)
-    proximity = sdf.proximity_properties()
+    proximity = sdf.proximity_properties() if proximity is None else proximity
     body = sdf.link(
         "body", None, inertia, gp.link_body(parts, rgba, proximity, contact_spheres=True)
     )
@@ -149,6 +158,12 @@ def _on_ground(parts: list[gp.Part]) -> list[gp.Part]:
 # ---- Category generators: each takes (name, rng) and returns an ObjectModel. ----
 
 
+# Glazed ceramic against the gripper's rubber pads (PAD_MU = 3.0 in station/robot_models.py):
+# Drake combines 2 mu1 mu2 / (mu1 + mu2) = 1.5. A parallel pinch of the rim (sloped 54 degrees from
+# the squeeze) holds only above tan(54 deg) = 1.38: with the default 0.6 it squeezed out.
+PLATE_MU = 1.0
+
+
 def plate(name: str, rng: np.random.Generator) -> ObjectModel:
     r = rng.uniform(0.08, 0.14)
     t = rng.uniform(0.005, 0.008)
@@ -165,6 +180,7 @@ def plate(name: str, rng: np.random.Generator) -> ObjectModel:
         preferred,
         f"radius {r:.3f} m",
         params={"radius": r},
+        proximity=sdf.proximity_properties(mu=PLATE_MU),
     )
 
 

@@ -161,8 +161,13 @@ def parallel_gripper_sdf() -> str:
                 None,
                 sdf.Inertia(0.05, p_pad, sdf.solid_box_inertia(0.05, finger_size)),
                 sdf.visual_and_collision(
-                    f"{side}_finger", X_LG, sdf.box(finger_size), (0.35, 0.35, 0.38, 1.0)
-                ),
+                    f"{side}_finger",
+                    X_LG,
+                    sdf.box(finger_size),
+                    (0.35, 0.35, 0.38, 1.0),
+                    proximity=_PAD_PROXIMITY,
+                )
+                + _pad_contact_spheres(f"{side}_finger", sign, finger_size, z_palm),
             )
         )
         body.append(
@@ -179,6 +184,44 @@ def parallel_gripper_sdf() -> str:
         )
     body.append(sdf.frame("grasp", "palm", sdf.translation([0, 0, z_palm + 0.045])))
     return sdf.model("parallel_gripper", "".join(body), "PANDA's parallel-plate gripper.")
+
+
+# The finger pads: soft rubber, mu 3.0 (rubber's adhesion on smooth glazed surfaces), against a
+# plate's 1.0 (station/object_models.py) combines to 2 mu1 mu2 / (mu1 + mu2) = 1.5, above the
+# tan(54 deg) = 1.38 that a pinch of a plate's sloped rim needs. The plant's default, 1.0, gave 0.75
+# against a plate's 0.6, and the rim squeezed out; pads 2.0 (1.33) held the plate up but it slipped
+# in the fast transit. Point contact, the plant's default stiffness (no hydroelastic tags: compliant
+# pads on rigid-hydroelastic plates did not hold the rim either).
+PAD_MU = 3.0
+_PAD_PROXIMITY = (
+    "<drake:proximity_properties>"
+    f"<drake:mu_dynamic>{PAD_MU:g}</drake:mu_dynamic><drake:mu_static>{PAD_MU:g}</drake:mu_static>"
+    "</drake:proximity_properties>"
+)
+_PAD_SPHERE_PROXIMITY = _PAD_PROXIMITY  # The pad spheres: the same rubber.
+
+
+def _pad_contact_spheres(name: str, sign: float, finger_size, z_palm: float) -> str:
+    """Collision-only spheres (radius 1 mm) in a 2 x 3 grid just inside a finger's pad face
+    (the face towards the other finger, at y = 0 in the finger's frame).
+
+    Under point contact a box pad pressing on a box or a cylinder reports a single contact
+    point, so a grasp would turn freely about the line through the two pads' points (a box
+    held off-centre swings round in the hand); spheres spread over the pad give the grasp a
+    contact patch that resists that torque. The same remedy as the objects' corner spheres
+    (station/geometry_parts.py)."""
+    radius = 0.001
+    text = ""
+    k = 0
+    for x in (-0.4 * finger_size[0], 0.4 * finger_size[0]):
+        for z in np.linspace(0.15, 0.85, 3) * finger_size[2]:
+            centre = [x, sign * radius, z_palm + z]
+            text += (
+                f'<collision name="{name}_pad{k}">{sdf.pose(sdf.translation(centre))}'
+                f"<geometry>{sdf.sphere(radius)}</geometry>{_PAD_SPHERE_PROXIMITY}</collision>"
+            )
+            k += 1
+    return text
 
 
 def barrett_hand_sdf() -> str:

@@ -52,6 +52,9 @@ class SceneSpec:
     robot_xy: tuple[float, float] = (0.0, 0.0)
     seed: int = 0
     extra: dict = field(default_factory=dict)
+    # Where each pile goes on the first staging table ((x, y) in its frame, m), instead of
+    # shelf-packing (for scenes whose objects must all be within a fixed arm's reach).
+    pile_spots: tuple[tuple[float, float], ...] | None = None
 
 
 def _yaw_matrix(yaw_deg: float) -> np.ndarray:
@@ -224,6 +227,12 @@ def build_scenario(spec: SceneSpec, library: Library) -> dict:
     )
     piles = _piles(library, names)
     layout = _pack(library, piles, table_size)
+    if spec.pile_spots is not None:
+        if len(spec.pile_spots) != len(piles):
+            raise ValueError(
+                f"scene {spec.name}: {len(spec.pile_spots)} pile_spots for {len(piles)} piles"
+            )
+        layout = [[(x, y, 0.0) for x, y in spec.pile_spots]]
     if len(layout) > len(spec.staging):
         raise ValueError(
             f"scene {spec.name}: objects need {len(layout)} staging tables, "
@@ -377,8 +386,10 @@ SCENES: tuple[SceneSpec, ...] = (
             ),
         ),
         ("plate_1", "plate_2", "martini_glass_1", "mug_1", "bowl_1"),
-        staging=((0.35, -0.65, 0.0),),
+        staging=((0.35, -0.6, 0.0),),
         staging_asset="flat_surface_desk_1",
+        # Piles (glass, mug, plates, bowl) along the near edge of the desk, within reach.
+        pile_spots=((0.05, 0.16), (-0.3, 0.15), (0.28, 0.15), (-0.12, 0.12)),
     ),
     SceneSpec(
         "starter_polar",

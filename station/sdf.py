@@ -137,6 +137,9 @@ def proximity_properties(
     mu: float = 0.6,
     dissipation_s_per_m: float = 5.0,
     point_stiffness_N_per_m: float = 3e4,
+    hydroelastic: str = "",
+    hydroelastic_modulus_Pa: float = 1e6,
+    resolution_hint_m: float = 0.005,
 ) -> str:
     """Drake contact properties for point contact: Coulomb friction mu, Hunt-Crossley
     dissipation (s/m) and contact stiffness (N/m).
@@ -144,14 +147,26 @@ def proximity_properties(
     No hydroelastic tags: SceneGraph builds a hydroelastic mesh for every tagged geometry when it
     is registered, whatever the plant's contact model, which made a 50-object scene take seconds
     to build. A scenario that wants hydroelastic contact sets `scene_graph_config` instead
-    (compliance for every geometry)."""
+    (compliance for every geometry). `hydroelastic` "compliant" (with `hydroelastic_modulus_Pa`)
+    or "rigid" tags one geometry only, for a model that needs contact patches in a few places
+    (used with the plant's hydroelastic_with_fallback, under which untagged geometries keep point
+    contact); no generated model uses it now (compliant finger pads on rigid plates were tried and
+    did not hold a plate's rim)."""
+    if hydroelastic not in ("", "rigid", "compliant"):
+        raise ValueError(f"hydroelastic must be '', 'rigid' or 'compliant', not {hydroelastic!r}")
     tags = {
         "hunt_crossley_dissipation": dissipation_s_per_m,
         "mu_dynamic": mu,
         "mu_static": mu,
         "point_contact_stiffness": point_stiffness_N_per_m,
     }
+    if hydroelastic == "compliant":
+        tags["hydroelastic_modulus"] = hydroelastic_modulus_Pa
+    if hydroelastic:
+        tags["mesh_resolution_hint"] = resolution_hint_m
     text = "".join(f"<drake:{tag}>{fmt(value)}</drake:{tag}>" for tag, value in tags.items())
+    if hydroelastic:
+        text = f"<drake:{hydroelastic}_hydroelastic/>" + text
     return f"<drake:proximity_properties>{text}</drake:proximity_properties>"
 
 

@@ -473,15 +473,31 @@ def test_table6_with_synthetic_semantic_features():
     signal = [i for i, n in enumerate(names) if n.endswith("_product")][::4]
     X[:, signal] += 2.0 * (grade >= 2)[:, None]
 
-    def load(dataset_dir, seed):
+    folds = []
+
+    def load(dataset_dir, seed, train_objects):
+        folds.append(train_objects)
         return X, grade, object_id, area_id, manifest, names
 
     result = RunTable6(Path("unused"), make_model=StandInModel, load=load, progress=False)
+    # One vocabulary per held-out category (mug, pen, plate), without its objects.
+    assert folds[0] is None and len(folds) == 4
+    assert [len(f) for f in folds[1:]] == [4, 4, 4]
+    assert not {"mug_1", "mug_2"} & set(folds[1])
+    RunTable6(Path("unused"), make_model=StandInModel, load=load, vocabulary="object")
+    assert len(folds) == 4 + 1 + len(objects) + 3  # Per object, and per category (LOCO).
     _check_rows(result.rows)
-    rows = {(r["method"], r["kernel"], r["object"]): r for r in result.rows}
+    rows = {
+        (r["method"], r["kernel"], r["object"]): r
+        for r in result.rows
+        if r["scenario"] != "leave-one-category-out"
+    }
     assert rows[("chance", None, "average")]["AUC"] == 0.5
     assert rows[("all", "poly", "average")]["paper"]["AUC"] == 0.90
     assert rows[("bow", "linear", "average")]["AUC"] > 0.7
+    loco = [r for r in result.rows if r["scenario"] == "leave-one-category-out"]
+    assert {(r["method"], r["kernel"]) for r in loco} == {("all", "linear"), ("all", "poly")}
+    assert all(r["paper"]["AUC"] is None for r in loco)
 
 
 def test_evaluate_without_a_dataset_says_how_to_build_it(tmp_path, capsys):

@@ -136,11 +136,27 @@ def test_stacked_candidate_puts_the_small_box_on_the_large_one(boxes_on_table):
     assert set(stacked.object_index.tolist()) == {0}
     assert set(stacked.base_object.tolist()) == {1}
     c = 0
-    X_BO = ranked.X_BO_stacked[c]
     t = stacked.base_configuration[c]
-    base = large.cloud_O.xyz @ CubeRotations()[t].T
-    top = small.cloud_O.xyz @ X_BO[:3, :3].T + X_BO[:3, 3]
+    # X_BO is in the base object's frame B; in configuration t, B is rotated by R_t in W.
+    X_CB = np.eye(4)
+    X_CB[:3, :3] = CubeRotations()[t]
+    X_CO = X_CB @ ranked.X_BO_stacked[c]
+    base = large.cloud_O.xyz @ X_CB[:3, :3].T
+    top = small.cloud_O.xyz @ X_CO[:3, :3].T + X_CO[:3, 3]
     assert top[:, 2].min() == pytest.approx(base[:, 2].max(), abs=2e-3)
+    # Resolved through a direct placement of the base in configuration t, the pile stands.
+    rows = np.flatnonzero(
+        (ranked.problem.direct.object_index == 1) & (ranked.problem.direct.configuration == t)
+    )
+    X_WB = ranked.X_WO_direct[rows[0]]
+    top_W = small.cloud_O.xyz @ (X_WB @ ranked.X_BO_stacked[c])[:3, :3].T
+    top_W += (X_WB @ ranked.X_BO_stacked[c])[:3, 3]
+    base_W = large.cloud_O.transformed(X_WB).xyz
+    assert top_W[:, 2].min() == pytest.approx(base_W[:, 2].max(), abs=2e-3)
+    centre = top_W[:, :2].mean(axis=0)
+    assert np.all(centre >= base_W[:, :2].min(axis=0)) and np.all(
+        centre <= base_W[:, :2].max(axis=0)
+    )
 
 
 def test_planner_system_returns_a_feasible_plan_with_poses(boxes_on_table):

@@ -8,9 +8,12 @@ Tables I and V are clean, Tables II and VI are partly garbled:
   4 in the pen holder, 2 on the hook, 1 in the stemware holder; e.g. chance: 4 (3.8 + 5.0 + 4.8)
   + 8 (6.6) + 4 (128.0) + 2 (78.0) + 18.0 = 27 (29.4)), so a missing value is what makes that sum
   match; derived values are listed in `DERIVED`. The racks' columns appear in the order rack1,
-  rack2, rack3. Of the object-wise listing, only the averages and the chance, flat-up and lowest
-  rows of candy cane, disc, spoon and tuning fork are legible (their column assignment checks by
-  the same sum against the area-wise listing); every other object-wise cell is None.
+  rack2, rack3. Every row's R0 and P@5, and the AUC of chance, SESO and NENO, check against
+  their averages this way; the AUCs of flat-up and lowest do not (their task-weighted means are
+  0.65 and 0.82 against the printed 0.63 and 0.80), a discrepancy in the paper or its OCR.
+  Of the object-wise listing, only the averages and the chance, flat-up and lowest rows of
+  candy cane, disc, spoon and tuning fork are legible (their column assignment checks by the
+  same sum against the area-wise listing); every other object-wise cell is None.
 - Table VI's 16 category headers are unreadable; the rows (16 values and an average) are clean.
   The text says the 'table' heuristic "performs well on clothes", which makes column 4 (table
   .90) clothes. We compare our averages with the paper's `Average` and keep the columns, by

@@ -12,6 +12,7 @@ from drake_place.evaluation.results import ExperimentResult
 
 def SaveRocPlot(result: ExperimentResult, path: Path) -> Path:
     """Writes the experiment's mean ROC curves (one per method, AUC in the legend) to `path`."""
+    from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -21,11 +22,19 @@ def SaveRocPlot(result: ExperimentResult, path: Path) -> Path:
     FigureCanvasAgg(figure)
     axes = figure.add_subplot(1, 1, 1)
     axes.plot([0, 1], [0, 1], color="0.7", linestyle=":", linewidth=1)
-    for label, curve in result.curves.items():
+    colours = colormaps["tab20"]
+    for i, (label, curve) in enumerate(result.curves.items()):
         if curve.n_cases == 0 or not np.all(np.isfinite(curve.tpr)):
             continue
         style = "--" if _is_baseline(result, label) else "-"
-        axes.plot(curve.fpr, curve.tpr, style, linewidth=1.4, label=f"{label}: {curve.auc:.2f}")
+        axes.plot(
+            curve.fpr,
+            curve.tpr,
+            style,
+            color=colours(i % 20),
+            linewidth=1.4,
+            label=f"{label}: {curve.auc:.2f}",
+        )
     axes.set_xlim(0, 1)
     axes.set_ylim(0, 1.01)
     axes.set_xlabel("false-positive rate")

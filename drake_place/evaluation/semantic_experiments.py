@@ -3,10 +3,11 @@ areas, rank the areas; AUC per object category, leave-one-object-out.
 
 Protocol. Every (object, area) pair of the semantic dataset is graded by the preference table; an
 area is valid for an object when its grade is at least "good" (2), the library's "semantically
-correct". A test case is one object's areas; for each object, an SVM trained on every pair of the
-*other* objects scores its areas ("we exhaustively labeled every pair of object and area, and
-used leave-one-out method for training and test"; siblings of the same category stay in the
-training set, as they did in the paper's 98 objects of 16 categories). Figures are averaged per
+correct". A test case is one object's areas; for each object, an SVM (the project's
+`SemanticSvm`, balanced class weights) trained on every pair of the *other* objects scores its
+areas ("we exhaustively labeled every pair of object and area, and used leave-one-out method for
+training and test"; siblings of the same category stay in the training set, as they did in the
+paper's 98 objects of 16 categories). Figures are averaged per
 object category and the `average` is the mean over categories (the paper's: poly-all 0.90 is the
 mean of its 16 columns). The paper reports AUC only; we list R0 and P@5 as well.
 
@@ -31,12 +32,8 @@ from drake_place.evaluation.metrics import (
     Summarise,
 )
 from drake_place.evaluation.results import ExperimentResult, MakeRow
-from drake_place.evaluation.splits import LeaveOneObjectOut
-from drake_place.evaluation.stability_experiments import (
-    KERNEL_PREFIX,
-    LearningModelFactory,
-    ModelFactory,
-)
+from drake_place.evaluation.splits import LeaveOneObjectOut, Split
+from drake_place.evaluation.stability_experiments import KERNEL_PREFIX, ModelFactory
 
 SEMANTIC_GROUPS = ("zernike", "bow", "colour", "curvature", "shape")
 # (method, kernel) rows of Table VI after the baselines, in the paper's order.
@@ -50,15 +47,31 @@ TABLE6_MODELS = (
     ("bow", "poly"),
     ("all", "poly"),
 )
-SemanticLoader = Callable[[Path, int], tuple]
+# (dataset_dir, seed, train_objects) -> (X, grade, object_id, area_id, manifest, feature_names).
+SemanticLoader = Callable[[Path, int, Sequence[str] | None], tuple]
 
 
-def DefaultSemanticLoader(dataset_dir: Path, seed: int) -> tuple:
-    """`drake_place.learning.semantic_data.SemanticFeatures(dataset_dir, seed=seed)`: (X, grade,
-    object_id, area_id, manifest, feature_names)."""
+def DefaultSemanticLoader(
+    dataset_dir: Path, seed: int, train_objects: Sequence[str] | None = None
+) -> tuple:
+    """`drake_place.learning.semantic_data.SemanticFeatures`: the features with the bag-of-words
+    vocabulary learnt on the clouds of `train_objects` and the areas (None: every object)."""
     from drake_place.learning.semantic_data import SemanticFeatures
 
-    return SemanticFeatures(dataset_dir, seed=seed)
+    return SemanticFeatures(dataset_dir, seed=seed, train_objects=train_objects)
+
+
+def SemanticModelFactory(C: float = 1.0, class_weight: str | None = "balanced") -> ModelFactory:
+    """The project's semantic model, `drake_place.learning.semantic.SemanticSvm` (a soft-margin
+    SVM on the semantic features, Eq. 13), with balanced class weights as `drake-place train`
+    fits it (few areas are correct for an object). The factory's `model` argument is unused."""
+
+    def make(model: str, kernel: str, seed: int):
+        from drake_place.learning.semantic import SemanticSvm
+
+        return SemanticSvm(kernel=kernel, C=C, class_weight=class_weight, random_state=seed)
+
+    return make
 
 
 def SemanticGroupColumns(feature_names: Sequence[str]) -> dict[str, np.ndarray]:
@@ -84,16 +97,27 @@ def RunTable6(
     make_model: ModelFactory | None = None,
     load: SemanticLoader | None = None,
     models: Sequence[tuple[str, str]] = TABLE6_MODELS,
+    category_models: Sequence[tuple[str, str]] = (("all", "linear"), ("all", "poly")),
+    vocabulary: str = "category",
     progress: bool = True,
 ) -> ExperimentResult:
-    """Table VI: area selection per object category (AUC), leave-one-object-out."""
+    """Table VI: area selection per object category (AUC), leave-one-object-out.
+
+    The bag-of-words vocabulary ("100 cluster centers from FPFH of every point in our training
+    set") of a fold is learnt on the areas' clouds and those of the training objects, less
+    (`vocabulary`) "object": the test object; "category": every object of the test object's
+    category (one k-means per category instead of one per object, a few minutes each, and a
+    vocabulary that has seen neither the test object nor its siblings; the SVMs still train on
+    the siblings); "all": none (every cloud, the test object's too; unsupervised, but a leak).
+    `category_models` are also run leave-one-category-out (every object of the test object's
+    category out of training: a new kind of object), rows without the paper's figures."""
     from tqdm import tqdm
 
     from station.library import LoadLibrary
 
-    make_model = make_model or LearningModelFactory()
+    make_model = make_model or SemanticModelFactory()
     load = load or DefaultSemanticLoader
-    X, grade, object_id, area_id, manifest, feature_names = load(Path(dataset_dir), seed)
+    X, grade, object_id, area_id, manifest, feature_names = load(Path(dataset_dir), seed, None)
     X = np.asarray(X, dtype=float)
     object_id, area_id = np.asarray(object_id), np.asarray(area_id)
     valid = np.asarray(grade) >= 2
@@ -106,7 +130,7 @@ def RunTable6(
     rows: list[dict] = []
     curves = {}
 
-    def add(method: str, kernel: str | None, scores: np.ndarray) -> None:
+    def add(method: str, kernel: str | None, scores: np.ndarray, scenario: str = "baseline"):
         cases = EvaluateCases(scores, valid, object_id)
         per_category = {}
         for c in categories:
@@ -116,11 +140,13 @@ def RunTable6(
             [s for s in per_category.values() if s.n_cases > s.n_without_valid]
         )
         paper_method = method if kernel is None else f"{KERNEL_PREFIX[kernel]}-{method}"
-        scenario = "baseline" if kernel is None else "leave-one-object-out"
+        # The paper's figures stand beside its protocol's rows only.
+        paper_table = paper_figures.TABLE6 if scenario != "leave-one-category-out" else {}
         for c, summary in per_category.items():
-            paper = paper_figures.Lookup(paper_figures.TABLE6, paper_method, c)
+            paper = paper_figures.Lookup(paper_table, paper_method, c)
             rows.append(MakeRow(scenario, method, kernel, "object", c, summary, paper))
-        curves[paper_method] = MeanRocCurve(scores, valid, object_id)
+        label = paper_method if scenario != "leave-one-category-out" else f"{paper_method} (LOCO)"
+        curves[label] = MeanRocCurve(scores, valid, object_id)
 
     # Baselines.
     add("chance", None, baselines.ChanceScores(len(valid)))
@@ -134,22 +160,49 @@ def RunTable6(
         )[0]
     add("size", None, size)
 
-    # Learned, leave-one-object-out.
-    splits = LeaveOneObjectOut(object_id, manifest["objects"])
+    # Learned: leave-one-object-out (the paper's), and leave-one-category-out (stricter: no
+    # sibling of the test object in training). Each fold's vocabulary without the test clouds.
     y = valid.astype(int)
-    for group, kernel in models:
-        scores = np.zeros(len(valid))
-        for split in tqdm(
-            splits, desc=f"table6 {group} {kernel}", disable=not progress, leave=False
-        ):
-            if len(np.unique(y[split.train])) < 2:
-                continue
+    features: dict[str, np.ndarray] = {}  # By the vocabulary's held-out key.
+
+    def fold_features(key: str, held_out: np.ndarray) -> np.ndarray:
+        if key not in features:
+            others = sorted({manifest["objects"][o] for o in object_id[~held_out]})
+            features[key] = X if not held_out.any() else load(Path(dataset_dir), seed, others)[0]
+        return np.asarray(features[key], dtype=float)
+
+    def vocabulary_fold(test_object: int) -> tuple[str, np.ndarray]:
+        if vocabulary == "object":
+            return f"object {test_object}", object_id == test_object
+        if vocabulary == "category":
+            c = str(categories_of_object[test_object])
+            return f"category {c}", row_category == c
+        if vocabulary == "all":
+            return "", np.zeros(len(valid), bool)
+        raise ValueError(f"vocabulary {vocabulary!r}: expected object, category or all")
+
+    folds = [("leave-one-object-out", s, models) for s in LeaveOneObjectOut(object_id)]
+    for c in categories:
+        test = np.flatnonzero(row_category == c)
+        split = Split(f"leave out {c}", np.flatnonzero(row_category != c), test)
+        folds.append(("leave-one-category-out", split, category_models))
+    scores = {(scenario, m): np.zeros(len(valid)) for scenario, _, ms in folds for m in ms}
+    for scenario, split, fold_models in tqdm(folds, desc="table6 folds", disable=not progress):
+        if not fold_models or len(np.unique(y[split.train])) < 2:
+            continue
+        if scenario == "leave-one-object-out":
+            X_fold = fold_features(*vocabulary_fold(int(object_id[split.test][0])))
+        else:
+            c = str(row_category[split.test][0])
+            X_fold = fold_features(f"category {c}", row_category == c)
+        for group, kernel in fold_models:
             estimator = make_model("joint", kernel, seed)
-            estimator.fit(X[split.train][:, columns[group]], y[split.train], tasks=None)
-            scores[split.test] = estimator.decision_function(
-                X[split.test][:, columns[group]], tasks=None
+            estimator.fit(X_fold[split.train][:, columns[group]], y[split.train], tasks=None)
+            scores[(scenario, (group, kernel))][split.test] = estimator.decision_function(
+                X_fold[split.test][:, columns[group]], tasks=None
             )
-        add(group, kernel, scores)
+    for (scenario, (group, kernel)), s in scores.items():
+        add(group, kernel, s, scenario)
     return ExperimentResult(
         "table6",
         "Table VI: choosing semantically preferred placing areas (AUC)",
@@ -159,9 +212,17 @@ def RunTable6(
             f"{len(np.unique(object_id))} objects of {len(categories)} categories on "
             f"{len(np.unique(area_id))} areas; an area is valid when its preference grade is at "
             "least good (2).",
-            "Leave-one-object-out; `average` is the mean over categories. The paper's 16 "
+            "Leave-one-object-out (the paper's protocol; siblings of the test object stay in "
+            "training); leave-one-category-out rows (ours) hold out its whole category. "
+            "`average` is the mean over categories. The paper's 16 "
             "categories are not ours (its headers are illegible in our copy), so only its "
             "averages stand beside ours.",
-            "The bag-of-words vocabulary comes from `SemanticFeatures` (seeded k-means).",
+            "Bag-of-words vocabulary: seeded k-means on the FPFH signatures of the areas and "
+            + {
+                "object": "the training objects (all but the test object).",
+                "category": "the objects of the other categories (so it has seen neither the "
+                "test object nor its siblings; the SVMs still train on the siblings).",
+                "all": "every object, the test object included.",
+            }[vocabulary],
         ],
     )

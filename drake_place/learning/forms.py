@@ -77,19 +77,25 @@ class QuadraticForms:
         return QuadraticForms((c @ self.weights)[None], np.array([c @ self.intercepts]), quadratic)
 
     def Arrays(self, prefix: str) -> dict[str, np.ndarray]:
-        """The arrays to store, named `prefix` + weights/intercepts/quadratic."""
+        """The arrays to store, named `prefix` + weights/intercepts/quadratic_upper (the
+        quadratic part as its packed upper triangle, row-major: half the numbers, exactly)."""
         arrays = {f"{prefix}weights": self.weights, f"{prefix}intercepts": self.intercepts}
         if self.quadratic is not None:
-            arrays[f"{prefix}quadratic"] = self.quadratic
+            rows, cols = np.triu_indices(self.n_features)
+            arrays[f"{prefix}quadratic_upper"] = self.quadratic[:, rows, cols]
         return arrays
 
     @staticmethod
     def FromArrays(arrays: dict[str, np.ndarray], prefix: str) -> QuadraticForms:
-        return QuadraticForms(
-            arrays[f"{prefix}weights"],
-            arrays[f"{prefix}intercepts"],
-            arrays.get(f"{prefix}quadratic"),
-        )
+        weights = np.atleast_2d(arrays[f"{prefix}weights"])
+        quadratic = None
+        if f"{prefix}quadratic_upper" in arrays:
+            K, d = weights.shape
+            rows, cols = np.triu_indices(d)
+            quadratic = np.zeros((K, d, d))
+            quadratic[:, rows, cols] = arrays[f"{prefix}quadratic_upper"]
+            quadratic[:, cols, rows] = arrays[f"{prefix}quadratic_upper"]
+        return QuadraticForms(weights, arrays[f"{prefix}intercepts"], quadratic)
 
 
 def PolynomialSvmForm(

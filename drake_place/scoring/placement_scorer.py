@@ -23,10 +23,12 @@ from tqdm import tqdm
 
 from drake_place.cloud import Cloud
 from drake_place.features.stability_features import ComputeStabilityFeatures
+from drake_place.sampling import CubeRotations
 from drake_place.scoring.scene_candidates import (
     AreaCloud,
     AreaLocations,
     ConfigurationFootprints,
+    DirectCandidateSet,
     ObjectCloud,
     SampleDirect,
     StackBaseCloud,
@@ -41,6 +43,9 @@ from optimization.placement_problem import (
 from optimization.ranked_placements import RankedPlacements
 
 _LOG = logging.getLogger(__name__)
+
+# |log psi_p| is saturated at this value (SVM margins; +-1 is the margin itself).
+SEMANTIC_CLIP = 2.0
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,12 @@ class ScorerConfig:
     stack_spacing_m: float = 0.03
     # Seed of the sampling.
     seed: int = 0
+    # A fixed-base robot's workspace: candidates whose object frame origin, raised by
+    # `workspace_lift_m` (where the wrist must get to), is farther than `workspace_radius_m`
+    # from `workspace_centre_W` (m, in W) are dropped before scoring. None: no limit.
+    workspace_centre_W: tuple[float, float, float] | None = None
+    workspace_radius_m: float | None = None
+    workspace_lift_m: float = 0.12
 
     def __post_init__(self) -> None:
         if not self.location_spacing_m > 0 or not self.stack_spacing_m > 0:
@@ -99,15 +110,29 @@ def _potentials(model, stability_features: np.ndarray, semantic_features: np.nda
     """(log psi_s (n,), log psi_p) of candidates of one pair: `stability_features` (n, D), the
     pair's `semantic_features` (801,)."""
     s = np.asarray(model.StabilityLogPotential(stability_features), dtype=np.float64)
+    if semantic_features is None:
+        return s, 0.0
     p = float(np.asarray(model.SemanticLogPotential(semantic_features[None]))[0])
-    return s, p
+    # An SVM margin beyond a few units is extrapolation, not confidence (the polynomial kernel
+    # grows without bound away from the training clouds): saturate it.
+    return s, float(np.clip(p, -SEMANTIC_CLIP, SEMANTIC_CLIP))
+
+
+def _SemanticExtractor(model):
+    """The model's semantic feature extractor (with its FPFH vocabulary), or None when the model
+    has no semantic part (then log psi_p = 0)."""
+    if getattr(model, "vocabulary", None) is not None:
+        return model.semantic_params.Extractor(model.vocabulary)
+    if hasattr(model, "SemanticExtractor"):
+        return model.SemanticExtractor()
+    return None
 
 
 class _SemanticCache:
     """Per-cloud semantic features, computed once per object and per area."""
 
     def __init__(self, model):
-        self._extractor = model.SemanticExtractor()
+        self._extractor = _SemanticExtractor(model)
         self._cloud: dict[str, np.ndarray] = {}
 
     def _features(self, key: str, cloud: Cloud) -> np.ndarray:
@@ -116,6 +141,9 @@ class _SemanticCache:
         return self._cloud[key]
 
     def Pair(self, obj: ObjectCloud, base_key: str, base_cloud: Cloud, is_area: bool):
+        """The pair's 801 semantic features, or None without a semantic model."""
+        if self._extractor is None:
+            return None
         return self._extractor.Combine(
             self._features(f"object '{obj.name}'", obj.cloud_O),
             self._features(base_key, base_cloud),
@@ -135,8 +163,9 @@ def ScorePlacements(
     object when `config.stacking`), returning them as the placement program's input.
 
     `model` gives `StabilityLogPotential(F (n, D)) -> (n,)`, `SemanticLogPotential(F (n, 801))
-    -> (n,)`, `SemanticExtractor()` and `stability_feature_kind` (drake_place.learning's
-    PlacementModel). Objects that land on no area keep no direct candidate (the program then
+    -> (n,)`, its semantic feature extractor (`semantic_params.Extractor(vocabulary)`, or
+    `SemanticExtractor()`) and `stability_feature_kind` (drake_place.learning's PlacementModel).
+    Objects that land on no area keep no direct candidate (the program then
     names them as unplaceable)."""
     config = config or ScorerConfig()
     seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
@@ -159,6 +188,9 @@ def ScorePlacements(
             configurations=config.configurations,
         )
         seconds["sample"] += time.perf_counter() - start
+        if sampled is None:
+            continue
+        sampled = _InWorkspace(sampled, config)
         if sampled is None:
             continue
         c = sampled.candidates
@@ -224,6 +256,20 @@ def ScorePlacements(
         X_OM={o.name: o.X_OM for o in objects},
     )
     return ScoringResult(ranked, seconds, num_scored)
+
+
+def _InWorkspace(sampled: DirectCandidateSet, config: ScorerConfig) -> DirectCandidateSet | None:
+    """The candidates within the robot's workspace (all without one); None if none is."""
+    if config.workspace_centre_W is None or config.workspace_radius_m is None:
+        return sampled
+    p = sampled.candidates.X_WO[:, :3, 3] + [0.0, 0.0, config.workspace_lift_m]
+    keep = np.flatnonzero(
+        np.linalg.norm(p - np.asarray(config.workspace_centre_W), axis=1)
+        <= config.workspace_radius_m
+    )
+    if not len(keep):
+        return None
+    return DirectCandidateSet(sampled.candidates.select(keep), sampled.location[keep])
 
 
 def _concatenate(rows: list[dict], int_keys: Sequence[str]) -> dict[str, np.ndarray]:
@@ -303,14 +349,18 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
         start = time.perf_counter()
         F = ComputeStabilityFeatures(obj.cloud_O, base_cloud, c.X_WO, kind=kind)
         seconds["features"] += time.perf_counter() - start
+        # The semantic model was learnt on areas as bases only (the paper's semantic dataset):
+        # a pile carries no preference of its own (log psi_p = 0), its stability alone.
         start = time.perf_counter()
-        # The per-cloud semantic features are rotation invariant: the base's own cloud serves.
-        f_p = semantic.Pair(obj, f"object '{base.name}'", base.cloud_O, False)
-        seconds["semantic"] += time.perf_counter() - start
-        start = time.perf_counter()
-        s, p = _potentials(model, F, f_p)
+        s, _ = _potentials(model, F, None)
+        p = 0.0
         seconds["score"] += time.perf_counter() - start
         num_scored += len(c)
+        # Sampled in the pile frame C (W's axes, O_base at the origin, the base rotated by
+        # R_t); stored in the base's own frame B: X_BO = X_BC X_CO with X_CB = [R_t, 0].
+        X_BC = np.eye(4)
+        X_BC[:3, :3] = CubeRotations()[t].T
+        X_BO = X_BC[None] @ c.X_WO
         for j in np.unique(c.configuration):
             in_j = np.flatnonzero(c.configuration == j)
             best = in_j[np.argmax(s[in_j])]
@@ -323,7 +373,7 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
                     "location": np.array([int(sampled.location[best])]),
                     "stability": s[[best]],
                     "preference": np.array([p]),
-                    "X_WO": c.X_WO[[best]],
+                    "X_WO": X_BO[[best]],
                 }
             )
     return (
@@ -376,9 +426,11 @@ class PlacementScorer(LeafSystem):
       candidate's pose and log-potentials (stability, semantic; the total is their sum), for
       the PlacementPlanner. Cached: recomputed only when the clouds change.
 
-    Constructor: the learnt `model` (drake_place.learning.PlacementModel), a ScorerConfig, and
+    Constructor: the learnt `model` (drake_place.learning.PlacementModel), a ScorerConfig,
     optionally `X_WM_start` (object name -> 4x4 pose of its model frame now), so that planned
-    poses are reported for the model frames rather than the clouds' centroid frames.
+    poses are reported for the model frames rather than the clouds' centroid frames, and
+    `voxel_m`, a voxel (m) object clouds are down-sampled to first (the training clouds'
+    density, 5 mm, bounds the scoring time).
     """
 
     def __init__(
@@ -386,8 +438,10 @@ class PlacementScorer(LeafSystem):
         model,
         config: ScorerConfig | None = None,
         X_WM_start: Mapping[str, np.ndarray] | None = None,
+        voxel_m: float | None = None,
     ):
         super().__init__()
+        self._voxel_m = voxel_m
         from drake_place.perception.perception_system import PerceivedScene
 
         self._model = model
@@ -411,8 +465,17 @@ class PlacementScorer(LeafSystem):
 
         object_segments = self._objects_port.Eval(context).segments
         area_segments = self._areas_port.Eval(context).segments
+        from drake_place.perception.preprocessing import VoxelDownsample
+
+        def cloud(segment):
+            return (
+                segment.cloud
+                if not self._voxel_m
+                else VoxelDownsample(segment.cloud, self._voxel_m)
+            )
+
         objects = [
-            ObjectCloud.FromWorldCloud(s.name, s.cloud, self._X_WM_start.get(s.name))
+            ObjectCloud.FromWorldCloud(s.name, cloud(s), self._X_WM_start.get(s.name))
             for s in object_segments
             if s.kind == OBJECT
         ]

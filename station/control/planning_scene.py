@@ -82,6 +82,9 @@ class PlanningScene:
             if int(b.index()) not in self._robot_body_indices
         ]
         self._scene_set = plant.CollectRegisteredGeometries(self._scene_bodies)
+        self._quaternion_starts = [
+            plant.get_body(i).floating_positions_start() for i in plant.GetFloatingBaseBodies()
+        ]
         self._filters = self.scene_graph.collision_filter_manager(self._sg_context)
         self._filters.Apply(CollisionFilterDeclaration().ExcludeWithin(self._scene_set))
         self._carried: tuple[str, RigidTransform] | None = None
@@ -136,13 +139,19 @@ class PlanningScene:
     def SyncFrom(self, plant: MultibodyPlant, plant_context: Context) -> None:
         """Copies every position (robot and objects) from a simulation's plant context; the plant
         must be built from the same scenario."""
-        self.plant.SetPositions(self.plant_context, plant.GetPositions(plant_context))
+        self.SetPositions(plant.GetPositions(plant_context))
 
     def positions(self) -> np.ndarray:
         return self.plant.GetPositions(self.plant_context).copy()
 
     def SetPositions(self, q: np.ndarray) -> None:
-        """Sets all the plant's positions."""
+        """Sets all the plant's positions. Free bodies' quaternions are normalised and their
+        components clipped to [-1, 1] (a simulated identity quaternion's w may be 1 + 1e-10,
+        which inverse kinematics' bounds refuse)."""
+        q = np.array(q, dtype=float)
+        for i in self._quaternion_starts:
+            quaternion = q[i : i + 4]
+            q[i : i + 4] = np.clip(quaternion / np.linalg.norm(quaternion), -1.0, 1.0)
         self.plant.SetPositions(self.plant_context, q)
 
     def robot_positions(self, with_base: bool = False) -> np.ndarray:
@@ -152,7 +161,7 @@ class PlanningScene:
         """Sets the arm's (and the base's) positions; a carried object follows the gripper."""
         q = self.positions()
         q[self.robot_indices(with_base)] = q_robot
-        self.plant.SetPositions(self.plant_context, q)
+        self.plant.SetPositions(self.plant_context, q)  # Quaternions unchanged: no need to fix.
         if self._carried is not None:
             name, X_GO = self._carried
             self.SetObjectPose(name, self.X_WG() @ X_GO)
@@ -183,15 +192,32 @@ class PlanningScene:
 
     @contextmanager
     def Ignoring(self, names: Iterable[str]) -> Iterator[None]:
-        """Within the block, the robot's contact with objects or areas `names` does not count
-        (the fingers touch the object they grasp; the hand brushes a rack it reaches into)."""
+        """Within the block, the hand's contact with objects or areas `names` does not count
+        (the fingers touch the object they grasp and what it rests on); the arm's still does."""
         names = list(names)
         if not names:
             yield
             return
         declaration = CollisionFilterDeclaration().ExcludeBetween(
-            self._robot_set, self._set_of(names)
+            self._hand_set, self._set_of(names)
         )
+        filter_id = self._filters.ApplyTransient(declaration)
+        try:
+            yield
+        finally:
+            self._filters.RemoveDeclaration(filter_id)
+
+    @contextmanager
+    def _Counting(self, name: str, check: bool = True) -> Iterator[None]:
+        """Within the block, object `name`'s contact with the hand does not count, and (when
+        `check`) its distance to the rest of the scene does; with `check` False it does not count
+        at all."""
+        carried = self._set_of([name])
+        declaration = CollisionFilterDeclaration().ExcludeBetween(self._robot_set, carried)
+        if check:
+            body = self.object_body(name)
+            others = [b for b in self._scene_bodies if b.index() != body.index()]
+            declaration.AllowBetween(carried, self.plant.CollectRegisteredGeometries(others))
         filter_id = self._filters.ApplyTransient(declaration)
         try:
             yield
@@ -204,22 +230,34 @@ class PlanningScene:
         in `SetRobotPositions`, and (when `check`) its distance to the scene counts, not its
         contact with the hand. With `check` False it does not count at all (for inverse
         kinematics, whose decision variables cannot move it)."""
-        carried = self._set_of([name])
-        declaration = CollisionFilterDeclaration().ExcludeBetween(self._robot_set, carried)
-        if check:
-            body = self.object_body(name)
-            others = [b for b in self._scene_bodies if b.index() != body.index()]
-            declaration.AllowBetween(carried, self.plant.CollectRegisteredGeometries(others))
-        filter_id = self._filters.ApplyTransient(declaration)
         previous = self._carried
         self._carried = (name, X_GO)
         try:
-            yield
+            with self._Counting(name, check):
+                yield
         finally:
             self._carried = previous
-            self._filters.RemoveDeclaration(filter_id)
 
     # ---- Distances. ----
+
+    def Supports(self, name: str, within_m: float = 0.003) -> list[str]:
+        """Model instances (areas, objects) other than the robot within `within_m` (m) of
+        object `name`: what it rests on or leans against."""
+        body = self.object_body(name)
+        found = set()
+        with self._Counting(name):
+            query = self.query_object()
+            inspector = query.inspector()
+            for pair in query.ComputeSignedDistancePairwiseClosestPoints(max_distance=within_m):
+                for a, b in ((pair.id_A, pair.id_B), (pair.id_B, pair.id_A)):
+                    if self.plant.GetBodyFromFrameId(inspector.GetFrameId(a)).index() != (
+                        body.index()
+                    ):
+                        continue
+                    other = self.plant.GetBodyFromFrameId(inspector.GetFrameId(b))
+                    found.add(self.plant.GetModelInstanceName(other.model_instance()))
+        found.discard(name)
+        return sorted(found)
 
     def query_object(self) -> QueryObject:
         return self.scene_graph.get_query_output_port().Eval(self._sg_context)

@@ -2017,21 +2017,21 @@ areas:
   kind: stemware_holder
   design: rails
   file: package://drake_place/models/areas/stemware_holder_rails_1.sdf
-  bbox_min: [-0.178589, -0.145, 0.0]
+  bbox_min: [-0.168589, -0.145, 0.0]
   bbox_max: [0.178589, 0.145, 0.345966]
   surface_height_m: null
 - name: stemware_holder_rails_2
   kind: stemware_holder
   design: rails
   file: package://drake_place/models/areas/stemware_holder_rails_2.sdf
-  bbox_min: [-0.179276, -0.145, 0.0]
+  bbox_min: [-0.169276, -0.145, 0.0]
   bbox_max: [0.179276, 0.145, 0.314645]
   surface_height_m: null
 - name: stemware_holder_rails_3
   kind: stemware_holder
   design: rails
   file: package://drake_place/models/areas/stemware_holder_rails_3.sdf
-  bbox_min: [-0.201195, -0.145, 0.0]
+  bbox_min: [-0.191195, -0.145, 0.0]
   bbox_max: [0.201195, 0.145, 0.324199]
   surface_height_m: null
 - name: hook_wall_board_1

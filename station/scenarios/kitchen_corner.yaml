@@ -29,7 +29,7 @@ directives:
 - add_weld:
     parent: world
     child: staging::base
-    X_PC: {translation: [0.35, -0.65, 0.0]}
+    X_PC: {translation: [0.35, -0.6, 0.0]}
 area_kinds: {table: flat_surface, dish_rack: dish_rack, stemware_holder: stemware_holder}
 robot:
   kind: panda
@@ -38,16 +38,16 @@ robot:
 objects:
 - name: martini_glass_1
   file: package://drake_place/models/objects/martini_glass_1.sdf
-  X_WO: {translation: [0.17204, -0.85161, 0.75224]}
+  X_WO: {translation: [0.4, -0.44, 0.75224]}
 - name: mug_1
   file: package://drake_place/models/objects/mug_1.sdf
-  X_WO: {translation: [0.15444, -0.71555, 0.75224]}
+  X_WO: {translation: [0.05, -0.45, 0.75224]}
 - name: plate_1
   file: package://drake_place/models/objects/plate_1.sdf
-  X_WO: {translation: [0.23882, -0.51393, 0.75224]}
+  X_WO: {translation: [0.63, -0.45, 0.75224]}
 - name: plate_2
   file: package://drake_place/models/objects/plate_2.sdf
-  X_WO: {translation: [0.23882, -0.51393, 0.77756]}
+  X_WO: {translation: [0.63, -0.45, 0.77756]}
 - name: bowl_1
   file: package://drake_place/models/objects/bowl_1.sdf
-  X_WO: {translation: [0.493, -0.81608, 0.75224]}
+  X_WO: {translation: [0.23, -0.48, 0.75224]}

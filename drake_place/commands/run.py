@@ -1,0 +1,99 @@
+"""`drake-place run`: perception -> scoring -> placement program -> execution for a scenario."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "run"
+HELP = "run a scenario end to end in simulation and record every object's outcome"
+EXAMPLE = "drake-place run starter --trials 2 --seed 0 --json out/run.json --diagram out/run.dot"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", metavar="SCENARIO", help="a shipped scenario name or a YAML")
+    parser.add_argument("--robot", choices=("panda", "polar"), default=None, help="override")
+    parser.add_argument("--trials", type=int, default=1, help="trials, seeds S, S+1, ...")
+    parser.add_argument("--seed", type=int, default=0, help="seed of noise, sampling, motion")
+    parser.add_argument("--html", type=Path, default=None, help="write the recording (trial 1)")
+    parser.add_argument("--json", type=Path, required=True, metavar="OUT", help="output JSON")
+    parser.add_argument("--diagram", type=Path, default=None, help="write the Graphviz diagram")
+    parser.add_argument("--model", type=Path, default=None, help="model file (default: shipped)")
+    parser.add_argument("--solver", choices=("lp", "exact", "bnb"), default="lp")
+    parser.add_argument("--top-k", type=int, default=10, help="candidates per (object, base)")
+    parser.add_argument("--port", type=int, default=None, help="Meshcat port (0: any free)")
+    parser.add_argument("--no-meshcat", action="store_true", help="headless")
+    parser.add_argument("--step", action="store_true", help="pause after each stage")
+    parser.add_argument("--scenario-text", default="{}", help="inline YAML overriding the scenario")
+
+
+def run(args: argparse.Namespace) -> int:
+    import copy
+
+    from drake_place.errors import UserError
+    from drake_place.json_output import WriteJson
+    from drake_place.meshcat_session import StartMeshcat
+    from drake_place.run_scenario import RunScenario
+    from drake_place.scene_view import LoadUserScenario, WriteStaticHtml
+    from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from drake_place.visualization import StepThrough
+
+    if args.trials < 1:
+        raise UserError(f"--trials {args.trials}: expected at least 1")
+    scenario, source = LoadUserScenario(args.scenario, args.scenario_text)
+    if args.robot is not None and args.robot != scenario.robot.kind:
+        SwapRobot(scenario, args.robot)
+    model = LoadPlacementModelForUser(args.model)
+    use_meshcat = not args.no_meshcat and (args.html is not None or args.step)
+    meshcat = StartMeshcat(args.port) if use_meshcat else None
+    if meshcat is not None:
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    trials = []
+    for trial in range(args.trials):
+        seed = args.seed + trial
+        trial_scenario = copy.deepcopy(scenario)
+        trial_scenario.random_seed = seed
+        result = RunScenario(
+            trial_scenario,
+            model,
+            meshcat=meshcat if trial == 0 else None,
+            solver=args.solver,
+            top_k=args.top_k,
+            seed=seed,
+            source=source,
+            diagram_file=args.diagram if trial == 0 else None,
+            step=StepThrough(meshcat, enabled=args.step) if trial == 0 else None,
+        )
+        summary = result.Summary()
+        trials.append({"trial": trial, "seed": seed} | summary)
+        stable = sum(o["stable"] for o in summary["objects"])
+        print(f"trial {trial} (seed {seed}): {stable}/{len(summary['objects'])} stable")
+    if meshcat is not None and args.html is not None:
+        print(f"wrote {WriteStaticHtml(meshcat, args.html)}")
+    out = {"scenario": args.scenario, "robot": scenario.robot.kind, "trials": trials}
+    if len(trials) == 1:
+        out |= {"objects": trials[0]["objects"], "timings": trials[0]["timings"]}
+    WriteJson(args.json, out)
+    if args.diagram:
+        print(f"wrote {args.diagram}")
+    print(f"wrote {args.json}")
+    return 0
+
+
+# Height (m) of the robot base frame above the floor: PANDA stands on its pedestal, POLAR's
+# mobile base on the floor.
+BASE_HEIGHT_M = {"panda": 0.75, "polar": 0.0}
+
+
+def SwapRobot(scenario, kind: str) -> None:
+    """Puts robot `kind` where the scenario's robot stands (same x, y, yaw; its own base
+    height), with its default home configuration."""
+    from pydrake.common.schema import Transform
+    from pydrake.math import RigidTransform
+
+    X_WB = scenario.robot.X_WB.GetDeterministicValue()
+    p = X_WB.translation().copy()
+    p[2] = BASE_HEIGHT_M[kind]
+    scenario.robot.kind = kind
+    scenario.robot.X_WB = Transform(RigidTransform(X_WB.rotation(), p))
+    scenario.robot.initial_positions = []

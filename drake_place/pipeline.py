@@ -1,0 +1,264 @@
+"""The whole placing pipeline as one Drake diagram (issue 9, "One diagram"):
+
+    station cameras -> PerceptionSystem -> PlacementScorer -> PlacementPlanner -> PlanToTasks
+        -> PickAndPlaceController -> the station's arm, hand (and base) controllers -> plant
+
+with Meshcat. Perception, scoring and planning run once, when the controller reads its `tasks`
+input at initialisation (t = 0): their outputs are cached and nothing downstream asks again.
+
+Cameras: the scenario's own, one survey Kinect per area (perception.perceive.SurveyCameras) and
+`scan_views` Kinects around each object's start pose (the paper's robot scanned the objects),
+each contributing only to the segment it looks at.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+
+from drake_place.perception.perceive import SCAN_ELEVATION_DEG, ScanDistance, SurveyCameras
+from drake_place.perception.perception_system import AddPerceptionSystem, StationCameraView
+from drake_place.perception.preprocessing import PreprocessConfig
+from drake_place.perception.segmentation import LabelSegmentMap
+from drake_place.scoring.placement_scorer import PlacementScorer, ScorerConfig
+from optimization.placement_planner_system import PlacementPlanner
+from optimization.plan import Plan
+from optimization.ranked_placements import RankedPlacements
+from station.builder import MakeStation, Station
+from station.control.tasks import PickAndPlaceTask, Placement
+from station.robots import KinectCameraConfig
+from station.scenario import Scenario
+from station.sensors import ScanViewPoses, WorldCameraConfig
+
+
+def _alternatives(ranked: RankedPlacements, name: str, first: np.ndarray, count: int):
+    """Object `name`'s next-best direct placements (model frame poses, area names), best
+    first, skipping ones within 2 cm and 10 degrees of `first` or of each other."""
+    problem = ranked.problem
+    i = problem.object_names.index(name)
+    rows = np.flatnonzero(problem.direct.object_index == i)
+    rows = rows[np.argsort(-problem.direct.weight[rows], kind="stable")]
+    chosen: list[tuple[np.ndarray, str]] = []
+    taken = [first]
+    for c in rows:
+        if len(chosen) == count:
+            break
+        X = ranked.ModelPose(name, ranked.X_WO_direct[c])
+        if any(
+            np.linalg.norm(X[:3, 3] - Y[:3, 3]) < 0.02
+            and np.trace(X[:3, :3].T @ Y[:3, :3]) > 1 + 2 * np.cos(np.radians(10))
+            for Y in taken
+        ):
+            continue
+        taken.append(X)
+        chosen.append((X, problem.areas[problem.direct.area_index[c]].name))
+    return chosen
+
+
+def PlanTasks(plan: Plan, ranked: RankedPlacements, alternatives: int = 3) -> list:
+    """Pick-and-place tasks for a plan: objects on areas first, then piles from the bottom up;
+    each task's placements are the planned one and then `alternatives` next-best direct ones
+    (the paper retried with the next-best placement when one was unreachable)."""
+    placements = {p.object: p for p in plan.placements}
+
+    def depth(name: str) -> int:
+        p = placements[name]
+        return 0 if p.base_kind == "area" else 1 + depth(p.base)
+
+    order = sorted(placements, key=lambda n: (depth(n), plan.placements.index(placements[n])))
+    tasks = []
+    for name in order:
+        p = placements[name]
+        X = np.asarray(p.X_WO)
+        options = [Placement(RigidTransform(X), p.base)]
+        if p.base_kind == "area":  # A pile's top follows its base: no alternatives.
+            options += [
+                Placement(RigidTransform(Y), base)
+                for Y, base in _alternatives(ranked, name, X, alternatives)
+            ]
+        tasks.append(PickAndPlaceTask(name, tuple(options)))
+    return tasks
+
+
+class PlanToTasks(LeafSystem):
+    """Turns the planner's plan into the motion system's pick-and-place tasks.
+
+    Input ports:
+      `plan` (abstract Plan, with X_WO): the placing strategy.
+      `ranked_placements` (abstract RankedPlacements): for the next-best alternatives.
+    Output port:
+      `tasks` (abstract list[PickAndPlaceTask]), see PlanTasks.
+    """
+
+    def __init__(self, alternatives: int = 3):
+        super().__init__()
+        self._alternatives = alternatives
+        self._plan = self.DeclareAbstractInputPort(
+            name="plan", model_value=AbstractValue.Make(Plan())
+        )
+        self._ranked = self.DeclareAbstractInputPort(
+            name="ranked_placements", model_value=AbstractValue.Make(RankedPlacements())
+        )
+        self.DeclareAbstractOutputPort(
+            name="tasks", alloc=lambda: AbstractValue.Make([]), calc=self._CalcTasks
+        )
+
+    def _CalcTasks(self, context, output) -> None:
+        plan = self._plan.Eval(context)
+        ranked = self._ranked.Eval(context)
+        output.set_value(PlanTasks(plan, ranked, self._alternatives))
+
+
+def ObjectScanCameras(scenario: Scenario, num_views: int) -> dict[str, tuple[str, object]]:
+    """`num_views` Kinects looking at each object's start pose from around and above it:
+    camera name -> (object name, CameraConfig)."""
+    cameras = {}
+    for obj in scenario.objects:
+        p_WT = obj.X_WO.GetDeterministicValue().translation() + [0.0, 0.0, 0.05]
+        distance = ScanDistance(0.15)
+        for k, X_WC in enumerate(ScanViewPoses(p_WT, distance, num_views, SCAN_ELEVATION_DEG)):
+            name = f"scan_{obj.name}_{k}"
+            cameras[name] = (
+                obj.name,
+                WorldCameraConfig(KinectCameraConfig(name, "world"), name, X_WC),
+            )
+    return cameras
+
+
+# Margin (m) kept inside a fixed-base arm's published reach for the placements it is given.
+REACH_MARGIN_M = 0.06
+
+
+def RobotScorerConfig(scenario: Scenario, robot, seed: int = 0) -> ScorerConfig:
+    """The scorer settings for `robot`: a fixed-base arm (PANDA) only gets placements within
+    its reach (a sphere about its shoulder); a mobile one (POLAR) gets every placement."""
+    if robot is None or robot.base is not None:
+        return ScorerConfig(seed=seed)
+    p_WB = scenario.robot.X_WB.GetDeterministicValue().translation()
+    shoulder = np.asarray(p_WB) + [0.0, 0.0, robot.arm.dh[0].d]
+    return ScorerConfig(
+        seed=seed,
+        workspace_centre_W=tuple(float(v) for v in shoulder),
+        workspace_radius_m=robot.arm.published_reach_m - REACH_MARGIN_M,
+    )
+
+
+@dataclass
+class PipelineDiagram:
+    """The built pipeline and handles into it."""
+
+    diagram: Diagram
+    station: Station
+    scorer: PlacementScorer
+    planner: PlacementPlanner
+    controller: object  # station.control.controller.PickAndPlaceController
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+def BuildPipeline(
+    scenario: Scenario,
+    model,
+    *,
+    meshcat: Meshcat | None = None,
+    solver: str = "lp",
+    top_k: int | None = 10,
+    allow_unplaced: bool = True,
+    scorer_config: ScorerConfig | None = None,
+    scan_views: int = 3,
+    alternatives: int = 3,
+    seed: int = 0,
+    source: str = "scenario",
+    package_xmls: Sequence = (),
+) -> PipelineDiagram:
+    """Builds the one-diagram pipeline for `scenario` (not modified)."""
+    from station.control.controller import PickAndPlaceController
+
+    seconds = {}
+    start = time.perf_counter()
+    scenario = copy.deepcopy(scenario)
+    bare = MakeStation(scenario, package_xmls=package_xmls, source=source)
+    survey = SurveyCameras(bare, scenario)
+    scans = ObjectScanCameras(scenario, scan_views)
+    scenario.cameras = (
+        dict(scenario.cameras) | survey | {name: config for name, (_, config) in scans.items()}
+    )
+    builder = DiagramBuilder()
+    station = MakeStation(scenario, meshcat=meshcat, package_xmls=package_xmls, source=source)
+    builder.AddSystem(station.diagram)
+    robot = station.robot
+    if robot is None:
+        raise ValueError(f"{source}: running a scenario needs a robot (robot.kind panda or polar)")
+    area_of_survey = {f"survey_{a}": a for a in station.area_names}
+    views = []
+    for camera in station.camera_names:
+        if camera in area_of_survey:
+            segments = (area_of_survey[camera],)
+        elif camera in scans:
+            segments = (scans[camera][0],)
+        else:
+            segments = station.area_names  # The robot's own Kinect: areas only.
+        views.append(StationCameraView(station.diagram, camera, segments))
+    segment_of_label = LabelSegmentMap(station.plant, station.object_names, station.area_names)
+    perception = AddPerceptionSystem(
+        builder, station.diagram, views, segment_of_label, PreprocessConfig()
+    )
+    X_WM = {o.name: o.X_WO.GetDeterministicValue().GetAsMatrix4() for o in scenario.objects}
+    scorer_config = scorer_config or RobotScorerConfig(scenario, robot, seed)
+    scorer = builder.AddSystem(PlacementScorer(model, scorer_config, X_WM, voxel_m=0.005))
+    scorer.set_name("placement_scorer")
+    planner = builder.AddSystem(
+        PlacementPlanner(solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)
+    )
+    planner.set_name("placement_planner")
+    to_tasks = builder.AddSystem(PlanToTasks(alternatives))
+    to_tasks.set_name("plan_to_tasks")
+    controller = builder.AddSystem(PickAndPlaceController(scenario, [], seed=seed))
+    controller.set_name("pick_and_place_controller")
+    segments = perception.GetOutputPort("segments")
+    builder.Connect(segments, scorer.GetInputPort("object_clouds"))
+    builder.Connect(segments, scorer.GetInputPort("area_clouds"))
+    ranked = scorer.GetOutputPort("ranked_placements")
+    builder.Connect(ranked, planner.GetInputPort("ranked_placements"))
+    builder.Connect(planner.GetOutputPort("plan"), to_tasks.GetInputPort("plan"))
+    builder.Connect(ranked, to_tasks.GetInputPort("ranked_placements"))
+    builder.Connect(to_tasks.GetOutputPort("tasks"), controller.GetInputPort("tasks"))
+    builder.Connect(
+        station.diagram.GetOutputPort("plant.state"), controller.GetInputPort("plant_state")
+    )
+    builder.Connect(
+        controller.GetOutputPort("arm_desired_state"),
+        station.diagram.GetInputPort(f"{robot.name}.desired_state"),
+    )
+    builder.Connect(
+        controller.GetOutputPort("hand_desired_state"),
+        station.diagram.GetInputPort(f"{robot.hand}.desired_state"),
+    )
+    if robot.base is not None:
+        builder.Connect(
+            controller.GetOutputPort("base_desired_state"),
+            station.diagram.GetInputPort(f"{robot.base}.desired_state"),
+        )
+    for i in range(station.diagram.num_output_ports()):
+        port = station.diagram.get_output_port(i)
+        builder.ExportOutput(port, port.get_name())
+    for port_name in ("plan", "ranked_placements", "tasks", "task_logs", "segments"):
+        system = {
+            "plan": planner,
+            "ranked_placements": scorer,
+            "tasks": to_tasks,
+            "task_logs": controller,
+            "segments": perception,
+        }[port_name]
+        builder.ExportOutput(system.GetOutputPort(port_name), port_name)
+    diagram = builder.Build()
+    diagram.set_name("drake_place_pipeline")
+    seconds["build"] = time.perf_counter() - start
+    return PipelineDiagram(diagram, station, scorer, planner, controller, seconds)

@@ -1,0 +1,118 @@
+"""Running a scenario end to end in simulation: the one-diagram pipeline (drake_place.pipeline)
+simulated until the arm is done and the objects have settled, then every object's outcome
+measured (station.control.placement_outcome: stable, preferred, correct; planned vs final pose).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+
+from drake_place.pipeline import BuildPipeline, PipelineDiagram
+from optimization.plan import Plan
+
+
+@dataclass
+class RunResult:
+    """What a run did: the plan, one record per object, timings (s)."""
+
+    plan: Plan
+    records: list  # station.control.placement_outcome.ObjectRecord
+    timings: dict[str, float] = field(default_factory=dict)
+    unplaced: tuple[str, ...] = ()
+    pipeline: PipelineDiagram | None = None
+
+    def Summary(self) -> dict:
+        """The JSON summary: objects (name, base, stable, preferred, correct, ...), timings."""
+        objects = []
+        for r in self.records:
+            row = r.to_dict()
+            objects.append(
+                {
+                    "name": r.name,
+                    "base": r.base,
+                    "stable": r.stable,
+                    "preferred": r.preferred,
+                    "correct": r.correct,
+                }
+                | {k: v for k, v in row.items() if k not in ("name", "base")}
+            )
+        for name in self.unplaced:
+            objects.append(
+                {"name": name, "base": "", "stable": False, "preferred": False, "correct": False}
+                | {"status": "unplaced"}
+            )
+        return {"objects": objects, "timings": self.timings}
+
+
+def RunScenario(
+    scenario,
+    model,
+    *,
+    meshcat: Meshcat | None = None,
+    solver: str = "lp",
+    top_k: int | None = 10,
+    seed: int = 0,
+    settle_s: float = 2.0,
+    max_time_per_task_s: float = 60.0,
+    source: str = "scenario",
+    diagram_file: Path | None = None,
+    step=None,
+) -> RunResult:
+    """Perceives, scores, plans and executes `scenario`; returns the plan and the records.
+    With `meshcat` the execution is recorded there. `diagram_file` receives the diagram's
+    Graphviz. `step` (visualization.StepThrough or None) pauses after each stage."""
+    from station.control.placement_outcome import MeasureOutcome
+
+    timings: dict[str, float] = {}
+    start = time.perf_counter()
+    pipeline = BuildPipeline(
+        scenario, model, meshcat=meshcat, solver=solver, top_k=top_k, seed=seed, source=source
+    )
+    timings["build_s"] = time.perf_counter() - start
+    if diagram_file is not None:
+        Path(diagram_file).parent.mkdir(parents=True, exist_ok=True)
+        Path(diagram_file).write_text(pipeline.diagram.GetGraphvizString(max_depth=2))
+    diagram = pipeline.diagram
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    # Perception, scoring and planning: evaluated once, as the controller initialises.
+    start = time.perf_counter()
+    plan = diagram.GetOutputPort("plan").Eval(context)
+    timings["perceive_score_plan_s"] = time.perf_counter() - start
+    timings.update({f"scoring_{k}_s": v for k, v in pipeline.scorer.last_seconds.items()})
+    timings["program_s"] = plan.build_seconds + plan.solve_seconds
+    if step is not None:
+        step.Wait("plan")
+    if meshcat is not None:
+        meshcat.StartRecording(set_visualizations_while_recording=False)
+    start = time.perf_counter()
+    simulator.Initialize()
+    controller_context = pipeline.controller.GetMyContextFromRoot(context)
+    tasks = diagram.GetOutputPort("tasks").Eval(context)
+    deadline = max_time_per_task_s * max(1, len(tasks)) + 5.0
+    while not pipeline.controller.Finished(controller_context) and context.get_time() < deadline:
+        simulator.AdvanceTo(context.get_time() + 0.5)
+    settle_s = max(settle_s, 1.0)
+    simulator.AdvanceTo(context.get_time() + settle_s - 1.0)
+    plant = pipeline.station.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    poses_before = {
+        t.object_name: plant.get_body(
+            plant.GetBodyIndices(plant.GetModelInstanceByName(t.object_name))[0]
+        ).EvalPoseInWorld(plant_context)
+        for t in tasks
+    }
+    simulator.AdvanceTo(context.get_time() + 1.0)
+    timings["execute_wall_s"] = time.perf_counter() - start
+    timings["simulated_s"] = context.get_time()
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    logs = diagram.GetOutputPort("task_logs").Eval(context)
+    records = MeasureOutcome(pipeline, tasks, logs, poses_before, context)
+    return RunResult(plan, records, timings, tuple(plan.unplaced), pipeline)

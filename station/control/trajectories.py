@@ -1,0 +1,310 @@
+"""Joint trajectories between the pick-and-place poses: collision-free, within velocity and
+acceleration limits.
+
+Choice: `PiecewisePolynomial` with time scaling, not `KinematicTrajectoryOptimization`. Every
+move is a geometric path (a straight line in joint space, a via-point path lifted over obstacles,
+or a Cartesian line sampled by IK) traversed with a quintic (minimum-jerk) time scaling
+s(t) = 10 tau^3 - 15 tau^4 + 6 tau^5, whose duration is the least that keeps every joint within
+its velocity and acceleration limits (peak s' = 1.875 / T, s'' = 5.774 / T^2). It is
+deterministic, fast (milliseconds; no solver that may not converge), the limits hold by
+construction, and the path is exactly the one checked for collisions, sampled finely in joint
+space against the planning scene. KinematicTrajectoryOptimization would give shorter motions but
+costs a nonlinear solve per move, may fail to converge near the scene, and its collision
+constraints are only enforced at sample points anyway. The result is a C1 cubic-Hermite
+`PiecewisePolynomial` through dense samples of the time-scaled path.
+
+The final descent onto the place pose (and the approach, lift and retreat) is a straight line in
+Cartesian space, IK points every centimetre, traversed slowly (`cartesian_speed_m_per_s`).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.trajectories import PiecewisePolynomial
+
+from station.control.inverse_kinematics import (
+    DEFAULT_IK_PARAMS,
+    IkParams,
+    IkStats,
+    SolveGripperPose,
+    UnreachableError,
+)
+from station.control.planning_scene import Collision, PlanningScene
+
+
+class TrajectoryError(RuntimeError):
+    """No collision-free trajectory found between two configurations: names the object, the
+    move and the collision."""
+
+    def __init__(
+        self,
+        object_name: str,
+        move: str,
+        collision: Collision | None,
+        reason: str = "",
+        fraction: float | None = None,
+    ):
+        self.object_name = object_name
+        self.move = move
+        self.collision = collision
+        what = reason
+        if collision is not None:
+            what = f"{collision.body_A} would hit {collision.body_B}"
+            if fraction is not None:
+                what += f" {100 * fraction:.0f} % of the way"
+        super().__init__(f"{object_name}: no collision-free {move} ({what})")
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Per-coordinate velocity (rad/s or m/s) and acceleration (rad/s^2 or m/s^2) limits, and the
+    gripper's speed along Cartesian lines (m/s)."""
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    cartesian_speed_m_per_s: float = 0.05
+
+
+# Our limits, below the data sheets' maxima (Viper s850: 5.2 to 10 rad/s; WAM: 2 to 3 rad/s):
+# slow enough for the plant's joint PD to track within millimetres while carrying an object.
+ARM_SPEED_RAD_PER_S = 1.5
+ARM_ACCELERATION_RAD_PER_S2 = 3.0
+BASE_SPEED = (0.3, 0.3, 0.5)  # m/s, m/s, rad/s.
+BASE_ACCELERATION = (0.4, 0.4, 0.6)
+
+
+def RobotMotionLimits(scene: PlanningScene, with_base: bool = False) -> MotionLimits:
+    """The limits of the robot's arm (and base) in the scene: the joints' rated speeds capped at
+    ARM_SPEED_RAD_PER_S, accelerations ARM_ACCELERATION_RAD_PER_S2."""
+    plant = scene.plant
+    indices = scene.robot_indices(with_base)
+    rated = plant.GetVelocityUpperLimits()  # Arm joints: one velocity per position.
+    n_arm = len(scene.arm_indices)
+    v = np.full(len(indices), ARM_SPEED_RAD_PER_S)
+    a = np.full(len(indices), ARM_ACCELERATION_RAD_PER_S2)
+    arm_v = np.array([rated[plant.get_joint(j).velocity_start()] for j in _arm_joints(scene)])
+    v[:n_arm] = np.minimum(v[:n_arm], arm_v)
+    if with_base and scene.base is not None:
+        v[n_arm:] = BASE_SPEED
+        a[n_arm:] = BASE_ACCELERATION
+    return MotionLimits(velocity=v, acceleration=a)
+
+
+def _arm_joints(scene: PlanningScene) -> list:
+    plant = scene.plant
+    joints = [plant.get_joint(i) for i in plant.GetJointIndices(scene.arm)]
+    return [j.index() for j in joints if j.num_positions() == 1]
+
+
+def _quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """s(tau) and ds/dtau of the minimum-jerk time scaling on [0, 1]."""
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    ds = 30 * tau**2 * (1 - tau) ** 2
+    return s, ds
+
+
+def _sampled(path, dpath, duration: float, start_time: float) -> PiecewisePolynomial:
+    """The cubic-Hermite trajectory of q(t) = path(s(t)) over `duration` (s)."""
+    count = max(8, int(np.ceil(duration / 0.02)))
+    tau = np.linspace(0.0, 1.0, count + 1)
+    s, ds = _quintic(tau)
+    q = np.column_stack([path(x) for x in s])
+    qdot = np.column_stack([dpath(x) * d / duration for x, d in zip(s, ds, strict=True)])
+    return PiecewisePolynomial.CubicHermite(start_time + tau * duration, q, qdot)
+
+
+def MoveDuration(dq_ds_max: np.ndarray, d2q_ds2_max: np.ndarray, limits: MotionLimits) -> float:
+    """The least duration (s) of a quintic traversal of a path whose largest |dq/ds| and
+    |d2q/ds2| per coordinate are given, within `limits`."""
+    v = 1.875 * dq_ds_max / limits.velocity
+    a = np.sqrt((5.7735 * dq_ds_max + 1.875**2 * d2q_ds2_max) / limits.acceleration)
+    # 5 % more: the cubic-Hermite samples of the quintic overshoot its peaks a little.
+    return 1.05 * float(max(np.max(v), np.max(a), 0.1))
+
+
+def JointMove(
+    q0: np.ndarray, q1: np.ndarray, limits: MotionLimits, start_time: float = 0.0
+) -> PiecewisePolynomial:
+    """A straight line in joint space from q0 to q1, at rest at both ends."""
+    q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+    delta = q1 - q0
+    duration = MoveDuration(np.abs(delta), np.zeros_like(delta), limits)
+    return _sampled(lambda s: q0 + s * delta, lambda s: delta, duration, start_time)
+
+
+def PathMove(
+    path: Sequence[np.ndarray],
+    limits: MotionLimits,
+    path_length_m: float = 0.0,
+    start_time: float = 0.0,
+) -> PiecewisePolynomial:
+    """Through the configurations `path` (e.g. IK points along a Cartesian line), at rest at
+    both ends, with the gripper no faster than limits.cartesian_speed_m_per_s along a line of
+    `path_length_m` (m)."""
+    Q = np.column_stack([np.asarray(q, dtype=float) for q in path])
+    if Q.shape[1] < 2:
+        return JointMove(Q[:, 0], Q[:, 0], limits, start_time)
+    steps = np.linalg.norm(np.diff(Q, axis=1), axis=0)
+    knots = np.concatenate([[0.0], np.cumsum(np.maximum(steps, 1e-9))])
+    knots /= knots[-1]
+    if Q.shape[1] == 2:
+        spline = PiecewisePolynomial.FirstOrderHold(knots, Q)
+    else:
+        spline = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(knots, Q, False)
+    d1, d2 = spline.derivative(1), spline.derivative(2)
+    fine = np.linspace(0.0, 1.0, 50 * Q.shape[1])
+    dq = np.abs(np.column_stack([d1.value(s) for s in fine])).max(axis=1)
+    ddq = np.abs(np.column_stack([d2.value(s) for s in fine])).max(axis=1)
+    duration = MoveDuration(dq, ddq, limits)
+    if path_length_m > 0:
+        duration = max(duration, 1.875 * path_length_m / limits.cartesian_speed_m_per_s)
+    return _sampled(
+        lambda s: spline.value(s).ravel(), lambda s: d1.value(s).ravel(), duration, start_time
+    )
+
+
+def Hold(q: np.ndarray, duration: float, start_time: float = 0.0) -> PiecewisePolynomial:
+    """Standing still at q for `duration` (s)."""
+    q = np.asarray(q, dtype=float).reshape(-1, 1)
+    return PiecewisePolynomial.ZeroOrderHold([start_time, start_time + duration], np.hstack([q, q]))
+
+
+def Concatenate(trajectories: Sequence[PiecewisePolynomial]) -> PiecewisePolynomial:
+    """The trajectories one after another, each shifted to start where the previous ends."""
+    result = None
+    for trajectory in trajectories:
+        trajectory = copy.deepcopy(trajectory)
+        if result is None:
+            result = trajectory
+            continue
+        trajectory.shiftRight(result.end_time() - trajectory.start_time())
+        result.ConcatenateInTime(trajectory)
+    if result is None:
+        raise ValueError("nothing to concatenate")
+    return result
+
+
+def FindCollision(
+    scene: PlanningScene,
+    trajectory: PiecewisePolynomial,
+    *,
+    with_base: bool = False,
+    margin_m: float = 0.004,
+    resolution_rad: float = 0.02,
+) -> tuple[float, Collision] | None:
+    """The first time (s) and pair at which the robot (and what it carries) comes nearer the
+    scene than `margin_m` (m), sampling so that no coordinate moves more than `resolution_rad`
+    between samples; None when clear. The scene's positions are restored."""
+    q_saved = scene.positions()
+    try:
+        times = trajectory.get_segment_times()
+        samples = [trajectory.start_time()]
+        for t0, t1 in zip(times[:-1], times[1:], strict=True):
+            change = np.abs(trajectory.value(t1) - trajectory.value(t0)).max()
+            count = max(1, int(np.ceil(change / resolution_rad)))
+            samples += list(np.linspace(t0, t1, count + 1)[1:])
+        for t in samples:
+            scene.SetRobotPositions(trajectory.value(t).ravel(), with_base)
+            collision = scene.ClosestPair(margin_m)
+            if collision is not None:
+                return t, collision
+        return None
+    finally:
+        scene.SetPositions(q_saved)
+
+
+def PlanTransit(
+    scene: PlanningScene,
+    q0: np.ndarray,
+    q1: np.ndarray,
+    limits: MotionLimits,
+    *,
+    with_base: bool = False,
+    object_name: str = "",
+    move: str = "transit",
+    lifts_m: Sequence[float] = (0.0, 0.12, 0.25, 0.4),
+    margin_m: float = 0.004,
+    params: IkParams = DEFAULT_IK_PARAMS,
+    stats: IkStats | None = None,
+) -> PiecewisePolynomial:
+    """A collision-free move from q0 to q1: the straight joint-space line if it is clear, else
+    via the gripper poses raised by each of `lifts_m` (m, in W) above both ends (the arm lifts,
+    crosses over and comes down), else via the arm's home configuration. Raises
+    TrajectoryError."""
+    q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+    last: Collision | None = None
+    fraction = None
+    candidates: list[list[np.ndarray]] = []
+    for lift in lifts_m:
+        if lift == 0.0:
+            candidates.append([q0, q1])
+            continue
+        try:
+            up0 = _raised(scene, q0, lift, with_base, params, stats)
+            up1 = _raised(scene, q1, lift, with_base, params, stats)
+        except UnreachableError:
+            continue
+        candidates.append([q0, up0, up1, q1])
+    home = np.asarray(scene.robot.arm.home_rad, dtype=float)
+    if with_base and scene.base is not None:
+        home = np.concatenate([home, q0[len(home) :]])
+    candidates.append([q0, home, q1])
+    for waypoints in candidates:
+        trajectory = Concatenate(
+            [JointMove(a, b, limits) for a, b in zip(waypoints[:-1], waypoints[1:], strict=True)]
+        )
+        hit = FindCollision(scene, trajectory, with_base=with_base, margin_m=margin_m)
+        if hit is None:
+            return trajectory
+        last = hit[1]
+        fraction = (hit[0] - trajectory.start_time()) / max(
+            trajectory.end_time() - trajectory.start_time(), 1e-9
+        )
+    raise TrajectoryError(object_name, move, last, fraction=fraction)
+
+
+def _raised(
+    scene: PlanningScene,
+    q: np.ndarray,
+    lift_m: float,
+    with_base: bool,
+    params: IkParams,
+    stats: IkStats | None,
+) -> np.ndarray:
+    q_saved = scene.positions()
+    try:
+        X_WG = RigidTransform([0.0, 0.0, lift_m]) @ scene.X_WG(q, with_base)
+    finally:
+        scene.SetPositions(q_saved)
+    return SolveGripperPose(
+        scene,
+        X_WG,
+        q,
+        with_base=with_base,
+        clearance_m=params.clearance_m,
+        params=params,
+        stats=stats,
+        pose="via",
+    )
+
+
+def CheckLimits(
+    trajectory: PiecewisePolynomial, limits: MotionLimits, samples_per_s: float = 500.0
+) -> tuple[float, float]:
+    """The largest ratios of |velocity| and |acceleration| to their limits over the trajectory,
+    sampled (within limits when both are <= 1)."""
+    t = np.linspace(
+        trajectory.start_time(),
+        trajectory.end_time(),
+        max(2, int(samples_per_s * (trajectory.end_time() - trajectory.start_time()))),
+    )
+    v = trajectory.derivative(1)
+    a = trajectory.derivative(2)
+    vr = max(float(np.max(np.abs(v.value(x).ravel()) / limits.velocity)) for x in t)
+    ar = max(float(np.max(np.abs(a.value(x).ravel()) / limits.acceleration)) for x in t)
+    return vr, ar

@@ -1,0 +1,92 @@
+"""`drake-place place` on users' files and `drake-place solve` on a scenario, with the shipped
+default model, through the command line."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from drake_place.cli import main
+from drake_place.learning import DefaultModelPath
+from station.library import LoadLibrary
+from station.parsing import ResolveUrl
+
+pytestmark = pytest.mark.skipif(
+    not DefaultModelPath().is_file(), reason="no shipped default model (make default-model)"
+)
+
+
+def _table_file() -> str:
+    return str(ResolveUrl(LoadLibrary().areas["flat_surface_table_1"].file))
+
+
+def test_place_a_mesh_box_on_a_table_lies_on_it(tmp_path, capsys):
+    box = trimesh.creation.box(extents=(0.12, 0.08, 0.05))
+    box.apply_translation([0.0, 0.0, 0.025])  # Model frame at the bottom face.
+    box.export(tmp_path / "box.obj")
+    out = tmp_path / "place.json"
+    code = main(
+        [
+            "place",
+            "--area", _table_file(),
+            "--object", str(tmp_path / "box.obj"),
+            "--perfect-clouds",
+            "--top", "3",
+            "--json", str(out),
+            "--cache", str(tmp_path / "models"),
+        ]
+    )  # fmt: skip
+    assert code == 0
+    placements = json.loads(out.read_text())["placements"]
+    assert [p["rank"] for p in placements] == [1, 2, 3]
+    assert [p["score"] for p in placements] == sorted(
+        (p["score"] for p in placements), reverse=True
+    )
+    top = LoadLibrary().areas["flat_surface_table_1"].bbox_max[2]
+    for p in placements:
+        assert p["object"] == "box" and p["base"] == "flat_surface_table_1"
+        assert np.linalg.norm(p["quaternion_wxyz"]) == pytest.approx(1.0)
+        # Every corner of the placed box is at or above the table top, the lowest on it.
+        from pydrake.common.eigen_geometry import Quaternion
+        from pydrake.math import RigidTransform
+
+        X = RigidTransform(Quaternion(p["quaternion_wxyz"]), p["translation"])
+        corners = X.multiply(np.asarray(box.vertices).T).T
+        assert corners[:, 2].min() == pytest.approx(top, abs=0.01)
+
+
+def test_place_refuses_a_mesh_with_a_hole_in_one_line(tmp_path, capsys):
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    box.update_faces(np.arange(len(box.faces) - 2))
+    box.export(tmp_path / "open.stl")
+    code = main(
+        ["place", "--area", _table_file(), "--object", str(tmp_path / "open.stl"),
+         "--json", str(tmp_path / "x.json"), "--cache", str(tmp_path / "models")]
+    )  # fmt: skip
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "open.stl" in err and "watertight" in err
+
+
+def test_place_missing_file_names_it(tmp_path, capsys):
+    code = main(["place", "--area", _table_file(), "--object", "nope.obj", "--json", "x.json"])
+    assert code == 2
+    assert "--object nope.obj: file not found" in capsys.readouterr().err
+
+
+def test_solve_writes_the_plan_json(tmp_path):
+    out = tmp_path / "plan.json"
+    code = main(["solve", "starter", "--no-noise", "--solver", "exact", "--json", str(out)])
+    assert code == 0
+    data = json.loads(out.read_text())
+    for key in ("plan", "objective", "lp_bound", "gap", "build_seconds", "solve_seconds",
+                "lp_integral"):  # fmt: skip
+        assert key in data
+    names = {p["object"] for p in data["plan"]}
+    assert names <= {"plate_1", "plate_3", "cup_1", "box_2"} and names
+    for p in data["plan"]:
+        assert set(p) >= {"object", "base", "configuration", "translation", "quaternion_wxyz",
+                          "score"}  # fmt: skip
+        assert p["base"] in {"table", "dish_rack", "plate_1", "plate_3", "cup_1", "box_2"}
+    assert data["objective"] == pytest.approx(sum(p["score"] for p in data["plan"]), abs=1e-6)
