@@ -91,12 +91,26 @@ def test_help_shows_an_example_for_each_command():
 
 @pytest.mark.smoke
 def test_demo_end_to_end_writes_recording_and_summary(tmp_path):
+    """The demo on a reduced object count: perception -> scorer -> program -> execution, with a
+    recording and the JSON summary; every record is consistent with how it was measured."""
     html, summary = tmp_path / "demo.html", tmp_path / "demo.json"
-    result = _run("demo", "--port", "0", "--html", str(html), "--json", str(summary))
+    result = _run(
+        "demo", "--port", "0", "--objects", "mug_1,bowl_1", "--html", str(html),
+        "--json", str(summary),
+    )  # fmt: skip
     assert result.returncode == 0, result.stderr
     data = json.loads(summary.read_text())
-    assert data["scenario"] == "starter" and len(data["objects"]) == 4
-    assert data["timings"]["simulated_s"] > 0
+    assert data["scenario"] == "kitchen_corner"
+    assert sorted(o["name"] for o in data["objects"]) == ["bowl_1", "mug_1"]
+    for o in data["objects"]:
+        assert {"name", "base", "stable", "preferred", "correct"} <= set(o)
+        # Stable means placed, still and supported by its planned base.
+        assert o["stable"] == (o["status"] == "placed" and o["still"] and o["supported"])
+        assert not o["preferred"] or o["status"] == "placed"
+    timings = data["timings"]
+    for key in ("build_s", "perceive_score_plan_s", "program_s", "execute_wall_s", "total_s"):
+        assert timings[key] >= 0
+    assert timings["simulated_s"] > 0
     commands = _embedded_commands(html.read_text())
     assert b"set_animation" in commands  # The recording replays.
-    assert b"/drake/illustration/plate_1" in commands
+    assert b"/drake/illustration/mug_1" in commands

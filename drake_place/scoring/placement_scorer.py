@@ -334,10 +334,17 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
         tops = [j for j in tops if area_of[r][t] > area_of[i][j]]
         start = time.perf_counter()
         base_cloud = StackBaseCloud(base, t)
+        # Locations on the base's top: grid cells well inside its footprint (a cell centre at
+        # the rim would put the object's centre beyond the base's edge).
+        locations = AreaLocations(AreaCloud(base.name, base_cloud), config.stack_spacing_m, 0)
+        lo = base_cloud.xyz[:, :2].min(axis=0) + 0.5 * config.stack_spacing_m
+        hi = base_cloud.xyz[:, :2].max(axis=0) - 0.5 * config.stack_spacing_m
+        inside = np.all((locations >= lo) & (locations <= hi), axis=1)
+        locations = locations[inside] if inside.any() else base_cloud.xyz[:, :2].mean(0)[None]
         sampled = SampleDirect(
             obj,
             AreaCloud(base.name, base_cloud, is_area=False),
-            AreaLocations(AreaCloud(base.name, base_cloud), config.stack_spacing_m, config.seed),
+            locations,
             spacing_m=config.stack_spacing_m,
             seed=config.seed,
             configurations=tops,
