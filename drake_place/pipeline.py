@@ -78,10 +78,11 @@ def PlanTasks(plan: Plan, ranked: RankedPlacements, alternatives: int = 3) -> li
     for name in order:
         p = placements[name]
         X = np.asarray(p.X_WO)
-        options = [Placement(RigidTransform(X), p.base)]
+        # Straight down first, then sideways (a glass slides into a stemware slot).
+        options = [Placement(RigidTransform(X), p.base, auto_approach=True)]
         if p.base_kind == "area":  # A pile's top follows its base: no alternatives.
             options += [
-                Placement(RigidTransform(Y), base)
+                Placement(RigidTransform(Y), base, auto_approach=True)
                 for Y, base in _alternatives(ranked, name, X, alternatives)
             ]
         tasks.append(PickAndPlaceTask(name, tuple(options)))

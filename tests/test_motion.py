@@ -340,11 +340,14 @@ def test_pick_and_place_diagram_is_wired_by_name(panda_scenario):
     assert "pick_and_place_controller" in built.diagram.GetGraphvizString()
 
 
-def _check_record(record, max_error_m=0.01, max_error_deg=5.0):
+def _check_record(record, max_error_m=0.01, max_error_deg=5.0, round_about_z=False):
+    """`round_about_z`: the object is round about its up axis, whose turn about it (e.g. in the
+    hand) does not count."""
     assert record.status == "placed", (record.status, record.ik_failures[-3:])
     assert record.still and record.supported and record.stable
     assert record.translation_error_m < max_error_m
-    assert record.rotation_error_deg < max_error_deg
+    error = record.tilt_error_deg if round_about_z else record.rotation_error_deg
+    assert error < max_error_deg
 
 
 def test_panda_puts_a_mug_from_the_desk_on_the_table():
@@ -377,7 +380,8 @@ def test_panda_puts_objects_on_the_table(name, goal):
 
     scenario = LoadScenario(scenario_text=PandaScene([name]))
     (record,) = ExecutePlacements(scenario, [PickAndPlaceTask.To(name, goal, "table")])
-    _check_record(record)
+    # A round object may turn about its axis in the rubber pads' pinch (bowl_3 by 7 degrees).
+    _check_record(record, round_about_z=name.split("_")[0] in ("bowl", "cup", "martini"))
 
 
 @pytest.mark.slow
@@ -490,7 +494,7 @@ HOLDER_RAILS_TOP_M = TABLE_TOP_M + 0.345966
 GLASS_ON_DESK = (
     "{robot: {add_camera: false}, objects: [{name: martini_glass_1, "
     "file: 'package://drake_place/models/objects/martini_glass_1.sdf', "
-    "X_WO: {translation: [0.3, -0.45, 0.75224]}}]}"
+    "X_WO: {translation: [0.3, -0.42, 0.75224]}}]}"
 )
 
 
@@ -516,7 +520,8 @@ def test_panda_hangs_a_martini_glass_in_the_stemware_holder(auto):
     scenario = LoadScenario(name="kitchen_corner", scenario_text=GLASS_ON_DESK)
     approach = {"auto_approach": True} if auto else {"approach_W": (1.0, 0.0, 0.0)}
     placements = tuple(
-        Placement(HangingInSlot(yaw), "stemware_holder", **approach) for yaw in (225, 180, 270)
+        Placement(HangingInSlot(yaw), "stemware_holder", **approach)
+        for yaw in (225, 180, 270, 135, 315)
     )
     (record,) = ExecutePlacements(scenario, [PickAndPlaceTask("martini_glass_1", placements)])
     # The glass is round about its axis: its yaw does not matter.
