@@ -40,7 +40,9 @@ def SaveRocPlot(result: ExperimentResult, path: Path) -> Path:
     axes.set_xlabel("false-positive rate")
     axes.set_ylabel("true-positive rate (mean over test cases)")
     axes.set_title(result.title, fontsize=9)
-    axes.legend(loc="lower right", fontsize=6, title="method: mean AUC", title_fontsize=7)
+    axes.legend(
+        loc="lower right", fontsize=6, title="method: mean AUC over test cases", title_fontsize=7
+    )
     figure.tight_layout()
     figure.savefig(path)
     return path
