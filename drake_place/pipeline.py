@@ -181,6 +181,7 @@ def BuildPipeline(
 ) -> PipelineDiagram:
     """Builds the one-diagram pipeline for `scenario` (not modified)."""
     from station.control.controller import PickAndPlaceController
+    from station.control.diagram import ConnectController
 
     seconds = {}
     start = time.perf_counter()
@@ -231,22 +232,7 @@ def BuildPipeline(
     builder.Connect(planner.GetOutputPort("plan"), to_tasks.GetInputPort("plan"))
     builder.Connect(ranked, to_tasks.GetInputPort("ranked_placements"))
     builder.Connect(to_tasks.GetOutputPort("tasks"), controller.GetInputPort("tasks"))
-    builder.Connect(
-        station.diagram.GetOutputPort("plant.state"), controller.GetInputPort("plant_state")
-    )
-    builder.Connect(
-        controller.GetOutputPort("arm_desired_state"),
-        station.diagram.GetInputPort(f"{robot.name}.desired_state"),
-    )
-    builder.Connect(
-        controller.GetOutputPort("hand_desired_state"),
-        station.diagram.GetInputPort(f"{robot.hand}.desired_state"),
-    )
-    if robot.base is not None:
-        builder.Connect(
-            controller.GetOutputPort("base_desired_state"),
-            station.diagram.GetInputPort(f"{robot.base}.desired_state"),
-        )
+    ConnectController(builder, station, controller)
     for i in range(station.diagram.num_output_ports()):
         port = station.diagram.get_output_port(i)
         builder.ExportOutput(port, port.get_name())

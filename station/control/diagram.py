@@ -56,6 +56,20 @@ def MakePickAndPlaceDiagram(
         PickAndPlaceController(scenario, tasks, seed=seed, settings=settings, ik_params=ik_params)
     )
     controller.set_name("pick_and_place_controller")
+    ConnectController(builder, station, controller)
+    for i in range(station.diagram.num_output_ports()):
+        port = station.diagram.get_output_port(i)
+        builder.ExportOutput(port, port.get_name())
+    builder.ExportOutput(controller.GetOutputPort("task_logs"), "task_logs")
+    builder.ExportInput(controller.GetInputPort("tasks"), "tasks")
+    diagram = builder.Build()
+    diagram.set_name("pick_and_place")
+    return PickAndPlaceDiagram(diagram=diagram, station=station, controller=controller)
+
+
+def ConnectController(builder: DiagramBuilder, station: Station, controller) -> None:
+    """Wires a PickAndPlaceController (already in `builder`) to the station (also in it):
+    plant.state in; the arm's, the hand's (and POLAR's base's) desired states out."""
     robot = station.robot
     builder.Connect(
         station.diagram.GetOutputPort("plant.state"), controller.GetInputPort("plant_state")
@@ -73,11 +87,3 @@ def MakePickAndPlaceDiagram(
             controller.GetOutputPort("base_desired_state"),
             station.diagram.GetInputPort(f"{robot.base}.desired_state"),
         )
-    for i in range(station.diagram.num_output_ports()):
-        port = station.diagram.get_output_port(i)
-        builder.ExportOutput(port, port.get_name())
-    builder.ExportOutput(controller.GetOutputPort("task_logs"), "task_logs")
-    builder.ExportInput(controller.GetInputPort("tasks"), "tasks")
-    diagram = builder.Build()
-    diagram.set_name("pick_and_place")
-    return PickAndPlaceDiagram(diagram=diagram, station=station, controller=controller)
