@@ -32,9 +32,7 @@ def bench_scoring_latency() -> list[dict]:
         return [{"name": "scoring_latency", "value": None, "unit": "s", "note": "no model"}]
     model = LoadPlacementModel(DefaultModelPath())
     library = LoadLibrary()
-    obj = ObjectFromModelCloud(
-        PAIR[0], SampleModelSurface(library.objects[PAIR[0]].file, 0.005, 0)
-    )
+    obj = ObjectFromModelCloud(PAIR[0], SampleModelSurface(library.objects[PAIR[0]].file, 0.005, 0))
     area = AreaCloud(PAIR[1], SampleModelSurface(library.areas[PAIR[1]].file, 0.005, 1))
     config = ScorerConfig(location_spacing_m=0.02, keep_per_pair=None, stacking=False)
     name = f"{PAIR[0]} on {PAIR[1]}"
