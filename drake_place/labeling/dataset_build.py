@@ -103,7 +103,8 @@ def _expand(names: list[str], assets: dict, attribute: str, field_name: str) -> 
 # ---- Writing files atomically. ----
 
 
-def _atomic_savez(path: Path, **arrays) -> None:
+def AtomicSavez(path: Path, **arrays) -> None:
+    """Writes an .npz so that a reader never sees a partial file (temp file, then rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp_", suffix=".npz")
     os.close(fd)
@@ -217,7 +218,7 @@ def PreparePair(spec: DatasetSpec, pair: Pair, out_dir: Path) -> int:
             arrays[f"{name}_rgb"] = cloud.rgb
         if cloud.normals is not None:
             arrays[f"{name}_normals"] = cloud.normals
-    _atomic_savez(path, **arrays)
+    AtomicSavez(path, **arrays)
     return len(order)
 
 
@@ -260,7 +261,7 @@ def RunTask(spec: DatasetSpec, manifest: dict, task: Task, out_dir: Path) -> dic
     ]
     features = ComputeStabilityFeatures(object_cloud, area_cloud, X_WO, kind=spec.feature_kind)
     n = len(results)
-    _atomic_savez(
+    AtomicSavez(
         path,
         stable=np.array([r.stable for r in results], dtype=bool),
         preferred=np.array([p.preferred for p in preference], dtype=bool),
@@ -297,7 +298,7 @@ def _write_semantic(spec: DatasetSpec, pairs: list[Pair], manifest: dict, out_di
     grades = [
         library.grade(library.objects[p.object].category, library.areas[p.area].kind) for p in pairs
     ]
-    _atomic_savez(
+    AtomicSavez(
         out_dir / "shards/shard_00000.npz",
         grade=np.array(grades, dtype=np.int8),
         correct=np.array(grades) >= 2,

@@ -25,8 +25,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -49,6 +47,7 @@ from drake_place.features.semantic_features import (
     _Centred,
 )
 from drake_place.features.zernike import DEFAULT_ORDER, ZernikeDescriptor
+from drake_place.labeling.dataset_build import AtomicSavez
 
 CACHE_VERSION = 1
 # Signatures kept per cloud for its word histogram and for the vocabulary.
@@ -194,18 +193,6 @@ def _CacheDir(dataset_dir: Path, spacing_m: float, seed: int, params: SemanticPa
     return Path(dataset_dir) / "semantic_cache" / digest
 
 
-def _SaveCache(path: Path, **arrays) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp_", suffix=".npz")
-    os.close(fd)
-    try:
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-
-
 def LoadSemanticClouds(
     dataset_dir: Path,
     *,
@@ -249,7 +236,7 @@ def LoadSemanticClouds(
             cloud = ModelCloud(url, spacing, cloud_seed)
             parts = CloudParts(cloud, params, is_area=is_area, seed=cloud_seed, what=name)
             if cache:
-                _SaveCache(path, geometry=parts[0], base_height_m=parts[1], signatures=parts[2])
+                AtomicSavez(path, geometry=parts[0], base_height_m=parts[1], signatures=parts[2])
         geometry.append(parts[0])
         heights.append(parts[1])
         signatures.append(parts[2])
