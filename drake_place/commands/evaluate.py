@@ -1,5 +1,6 @@
 """`drake-place evaluate EXPERIMENT`: one of the paper's tables on our datasets, beside the
-paper's figures, as JSON, Markdown and ROC curves."""
+paper's figures, as JSON, Markdown and plots (ROC curves, bar charts); or what a model learnt
+(`features`), or the placement ILP's scale series (`ilp-scale`)."""
 
 from __future__ import annotations
 
@@ -7,53 +8,161 @@ import argparse
 from pathlib import Path
 
 NAME = "evaluate"
-HELP = "reproduce the paper's Table I, II, V or VI: JSON rows, a Markdown table, ROC curves"
+HELP = (
+    "reproduce the paper's Table I, II, V or VI (JSON rows, a Markdown page, ROC curves and bar "
+    "charts), plot a model's learnt feature weights, or plot the ILP's scale series"
+)
 EXAMPLE = (
     "drake-place evaluate table2 --json reports/table2.json --markdown reports/table2.md "
     "--plots reports"
 )
+TABLES = ("table1", "table2", "table5", "table6")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "experiment",
         metavar="EXPERIMENT",
-        choices=("table1", "table2", "table5", "table6"),
+        choices=(*TABLES, "features", "ilp-scale"),
         help="table1 (feature ablation, SESO), table2 (baselines, SESO, NENO), table5 (raw "
-        "clouds), table6 (semantic area selection)",
+        "clouds), table6 (semantic area selection); features (the shared-sparsity stability "
+        "model's weights per feature, of --model); ilp-scale (solve time and gap against the "
+        "number of objects, from --bench-json)",
     )
     parser.add_argument("--json", type=Path, default=None, help="write the rows as JSON here")
-    parser.add_argument("--markdown", type=Path, default=None, help="write the table here")
+    parser.add_argument("--markdown", type=Path, default=None, help="write the page here")
     parser.add_argument(
+        "--plots",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write the PNGs into DIR: <table>_roc.png and <table>_bars.png, "
+        "features_importance.png, ilp_scale.png (the Markdown page embeds them)",
+    )
+    tables = parser.add_argument_group("tables")
+    tables.add_argument(
         "--dataset",
         type=Path,
         default=None,
         help="dataset folder (default out/datasets/<spec>: single_object for tables 1 and 2, "
         "raw_clouds for 5, semantic for 6)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of every model (default 0)")
-    parser.add_argument(
-        "--plots", type=Path, default=None, help="write the ROC curves as DIR/<experiment>_roc.png"
+    tables.add_argument("--seed", type=int, default=0, help="seed of every model (default 0)")
+    tables.add_argument(
+        "--from-json",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="re-render the page and bar chart from a table's JSON instead of running it (the "
+        "title, labels and notes come from the existing --markdown page; its ROC PNG is kept)",
+    )
+    features = parser.add_argument_group("features")
+    features.add_argument(
+        "--model",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="placement-model file (default: the shipped drake_place/models/default_model.npz)",
+    )
+    scale = parser.add_argument_group("ilp-scale")
+    scale.add_argument(
+        "--bench-json",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="JSON lines of `python -m benchmarks.run --only scale_n` (e.g. "
+        "reports/ilp_scale_bench.jsonl)",
     )
 
 
 def run(args: argparse.Namespace) -> int:
+    _check_options(args)
+    if args.experiment == "features":
+        written = _features(args)
+    elif args.experiment == "ilp-scale":
+        written = _ilp_scale(args)
+    else:
+        written = _table(args)
+    for path in (written.json, written.markdown, written.plot, written.bars):
+        if path is not None:
+            print(f"wrote {path}")
+    return 0
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    from drake_place.errors import UserError
+
+    given = {
+        "--dataset": args.dataset is not None,
+        "--seed": args.seed != 0,
+        "--from-json": args.from_json is not None,
+        "--model": args.model is not None,
+        "--bench-json": args.bench_json is not None,
+    }
+    allowed = {
+        "features": {"--model"},
+        "ilp-scale": {"--bench-json"},
+    }.get(args.experiment, {"--dataset", "--seed", "--from-json"})
+    for option, present in given.items():
+        if present and option not in allowed:
+            raise UserError(f"{option}: does not apply to `evaluate {args.experiment}`")
+    if args.from_json is not None and args.dataset is not None:
+        raise UserError("--from-json re-renders without running: drop --dataset")
+    if args.experiment == "ilp-scale" and args.bench_json is None:
+        raise UserError("ilp-scale: give the benchmark's JSON lines with --bench-json FILE")
+    nothing = args.json is None and args.markdown is None and args.plots is None
+    if args.experiment in ("features", "ilp-scale") and nothing:
+        raise UserError(f"{args.experiment}: nothing to write; give --json, --markdown or --plots")
+
+
+def _table(args: argparse.Namespace):
     from drake_place.errors import UserError
     from drake_place.evaluation.experiments import (
         Markdown,
         MissingDatasetError,
+        MissingResultsError,
+        ReadExperimentJson,
         RunExperiment,
         WriteOutputs,
     )
     from drake_place.labeling.dataset_build import DatasetError
 
     try:
-        result = RunExperiment(args.experiment, args.dataset, seed=args.seed)
-    except (MissingDatasetError, DatasetError) as e:
+        if args.from_json is not None:
+            result = ReadExperimentJson(args.experiment, args.from_json, page=args.markdown)
+        else:
+            result = RunExperiment(args.experiment, args.dataset, seed=args.seed)
+    except (MissingDatasetError, MissingResultsError, DatasetError) as e:
         raise UserError(str(e)) from e
-    written = WriteOutputs(result, args.json, args.markdown, args.plots)
+    json_path = None if args.json == args.from_json else args.json
+    written = WriteOutputs(result, json_path, args.markdown, args.plots)
     print(Markdown(result))
-    for path in (written.json, written.markdown, written.plot):
-        if path is not None:
-            print(f"wrote {path}")
-    return 0
+    return written
+
+
+def _features(args: argparse.Namespace):
+    from drake_place.errors import UserError
+    from drake_place.evaluation.feature_importance import (
+        NotSharedSparsityError,
+        WriteFeatureImportanceReport,
+    )
+    from drake_place.learning import DefaultModelPath
+    from drake_place.learning.model_file import ModelFileError
+
+    model = args.model if args.model is not None else DefaultModelPath()
+    try:
+        return WriteFeatureImportanceReport(model, args.json, args.markdown, args.plots)
+    except ModelFileError as e:
+        raise UserError(str(e)) from e
+    except NotSharedSparsityError as e:
+        raise UserError(f"{model}: {e}") from e
+
+
+def _ilp_scale(args: argparse.Namespace):
+    from drake_place.errors import UserError
+    from drake_place.evaluation.ilp_scale import BenchFileError, WriteScaleReport
+
+    try:
+        return WriteScaleReport(args.bench_json, args.json, args.markdown, args.plots)
+    except BenchFileError as e:
+        raise UserError(str(e)) from e

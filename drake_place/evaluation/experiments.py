@@ -1,11 +1,12 @@
-"""Running one of the paper's experiments by name and writing its JSON, Markdown and ROC plot."""
+"""Running one of the paper's experiments by name and writing its JSON, Markdown and plots (ROC
+curves, the averages beside the paper's); re-reading its JSON to re-render them."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
 from pathlib import Path
 
-from drake_place.evaluation.results import ExperimentResult
+from drake_place.evaluation.results import ExperimentResult, WrittenOutputs
 from drake_place.evaluation.stability_experiments import ModelFactory
 
 # Experiment -> the dataset spec it runs on (`drake_place/labeling/specs/<spec>.yaml`).
@@ -55,35 +56,101 @@ def RunExperiment(
     return run(dataset_dir, seed=seed, make_model=make_model, progress=progress)
 
 
-@dataclass(frozen=True)
-class WrittenOutputs:
-    json: Path | None
-    markdown: Path | None
-    plot: Path | None
-
-
 def WriteOutputs(
     result: ExperimentResult,
     json_path: Path | None = None,
     markdown_path: Path | None = None,
     plots_dir: Path | None = None,
 ) -> WrittenOutputs:
-    """Writes the rows as JSON, the table as Markdown, and the ROC curves as
-    `plots_dir/<experiment>_roc.png`; each only when asked."""
+    """Writes the rows as JSON, the table as Markdown, and as PNGs the ROC curves
+    (`plots_dir/<experiment>_roc.png`) and the averages beside the paper's
+    (`plots_dir/<experiment>_bars.png`); each only when asked. The Markdown page embeds the
+    PNGs. A result without curves (re-read from its JSON, `ReadExperimentJson`) leaves an
+    existing ROC PNG as it is (embedded, but not returned as written)."""
+    from drake_place.evaluation.plotting import ImagesSection
     from drake_place.evaluation.roc_plots import SaveRocPlot
+    from drake_place.evaluation.table_plots import SaveTableBarChart
     from drake_place.evaluation.tables import RenderMarkdown
     from drake_place.json_output import WriteJson
 
     if json_path is not None:
         WriteJson(json_path, result.as_json())
+    roc = bars = kept_roc = None
+    if plots_dir is not None:
+        roc_path = Path(plots_dir) / f"{result.name}_roc.png"
+        if result.curves:
+            roc = SaveRocPlot(result, roc_path)
+        elif roc_path.is_file():
+            kept_roc = roc_path
+        bars = SaveTableBarChart(
+            result.rows, _metrics(result), result.title, Path(plots_dir) / f"{result.name}_bars.png"
+        )
     if markdown_path is not None:
         markdown_path = Path(markdown_path)
         markdown_path.parent.mkdir(parents=True, exist_ok=True)
-        markdown_path.write_text(RenderMarkdown(result, _metrics(result)))
-    plot = None
-    if plots_dir is not None:
-        plot = SaveRocPlot(result, Path(plots_dir) / f"{result.name}_roc.png")
-    return WrittenOutputs(json_path, markdown_path, plot)
+        images = [
+            ("Mean ROC curves, one per method (mean AUC in the legend)", roc or kept_roc),
+            ("The averages, ours beside the paper's", bars),
+        ]
+        page = RenderMarkdown(result, _metrics(result))
+        section = ImagesSection(markdown_path, images)
+        markdown_path.write_text(page + ("\n" + section if section else ""))
+    return WrittenOutputs(json_path, markdown_path, roc, bars)
+
+
+def ReadExperimentJson(
+    experiment: str, json_path: Path, page: Path | None = None
+) -> ExperimentResult:
+    """An experiment's result re-read from the JSON `WriteOutputs` wrote (its rows, without ROC
+    curves), to re-render its Markdown and bar chart without re-running it. The JSON holds rows
+    only, so the title, column labels and notes are read back from the Markdown page `page` when
+    it exists (as `RenderMarkdown` wrote it)."""
+    import json
+
+    if experiment not in DATASET_SPECS:
+        raise ValueError(f"experiment {experiment!r}: expected one of {sorted(DATASET_SPECS)}")
+    json_path = Path(json_path)
+    try:
+        rows = json.loads(json_path.read_text())["rows"]
+    except OSError as e:
+        raise MissingResultsError(f"{json_path}: cannot read it ({e.strerror})") from e
+    except (ValueError, KeyError, TypeError) as e:
+        raise MissingResultsError(f"{json_path}: not an experiment's JSON (no rows)") from e
+    title, labels, notes = "", {}, []
+    if page is not None and Path(page).is_file():
+        title, labels, notes = _ReadPage(Path(page).read_text())
+    return ExperimentResult(
+        experiment, title or experiment, rows, notes=notes, column_labels=labels
+    )
+
+
+class MissingResultsError(ValueError):
+    """An experiment's JSON that cannot be read back; the message names the file."""
+
+
+def _ReadPage(text: str) -> tuple[str, dict[str, str], list[str]]:
+    """(title, column labels, notes) of a page `RenderMarkdown` wrote: its first "## " line, the
+    "group (label)" headings of its tables, and the "- " lines under its legend."""
+    lines = text.splitlines()
+    title = next((line[3:] for line in lines if line.startswith("## ")), "")
+    labels: dict[str, str] = {}
+    for line in lines:
+        if not line.startswith("| scenario | method | kernel |"):
+            continue
+        for cell in line.strip("| ").split(" | ")[3:]:
+            heading = re.sub(r" (R0|P@5|AUC)$", "", cell)
+            match = re.fullmatch(r"(\S+) \((.+)\)", heading)
+            if match:
+                labels[match[1]] = match[2]
+    notes, in_notes = [], False
+    for line in lines:
+        if line.startswith("Each cell: "):
+            in_notes = True
+        elif in_notes and line.startswith("## "):
+            break
+        elif in_notes and line.startswith("- "):
+            notes.append(line[2:])
+    return title, labels, notes
 
 
 def _metrics(result: ExperimentResult) -> tuple[str, ...]:

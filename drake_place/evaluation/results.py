@@ -4,6 +4,7 @@ figure), and mean ROC curves, one per method."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from drake_place.evaluation.metrics import RocCurve, Summary
 from drake_place.evaluation.paper_figures import NONE, Figure
@@ -46,3 +47,13 @@ class ExperimentResult:
 
     def as_json(self) -> dict:
         return {"rows": self.rows}
+
+
+@dataclass(frozen=True)
+class WrittenOutputs:
+    """What an evaluation wrote (None: not asked for)."""
+
+    json: Path | None
+    markdown: Path | None
+    plot: Path | None  # The main plot (an experiment's ROC curves).
+    bars: Path | None = None  # An experiment's averages beside the paper's, as bars.

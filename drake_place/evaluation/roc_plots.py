@@ -7,19 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_place.evaluation.plotting import NewFigure, SaveFigure
 from drake_place.evaluation.results import ExperimentResult
 
 
 def SaveRocPlot(result: ExperimentResult, path: Path) -> Path:
     """Writes the experiment's mean ROC curves (one per method, AUC in the legend) to `path`."""
     from matplotlib import colormaps
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure = Figure(figsize=(7.0, 6.0), dpi=120)
-    FigureCanvasAgg(figure)
+    figure = NewFigure(7.0, 6.0, dpi=120)
     axes = figure.add_subplot(1, 1, 1)
     axes.plot([0, 1], [0, 1], color="0.7", linestyle=":", linewidth=1)
     colours = colormaps["tab20"]
@@ -44,8 +40,7 @@ def SaveRocPlot(result: ExperimentResult, path: Path) -> Path:
         loc="lower right", fontsize=6, title="method: mean AUC over test cases", title_fontsize=7
     )
     figure.tight_layout()
-    figure.savefig(path)
-    return path
+    return SaveFigure(figure, path)
 
 
 def _is_baseline(result: ExperimentResult, label: str) -> bool:

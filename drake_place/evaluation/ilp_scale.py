@@ -1,0 +1,211 @@
+"""The placement ILP's scale series (Sec. VII-D) as a plot: objects against the LP method's and
+the exact solve's times, and the LP method's gap, from the JSON lines the placement-program
+benchmark prints (`python -m benchmarks.run --only scale_n`: rows
+`placement_scale_<measure>[n=N]`)."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from drake_place.evaluation.plotting import NewFigure, RelativeLink, ReportCommand, SaveFigure
+from drake_place.evaluation.results import WrittenOutputs
+
+_ROW = re.compile(r"^placement_scale_(?P<measure>\w+)\[n=(?P<n>\d+)\]$")
+MEASURES = (
+    "variables",
+    "constraints",
+    "lp_build_solve",
+    "rounding",
+    "exact_highs",
+    "exact_optimal",
+    "gap",
+    "gap_unpolished",
+    "gap_to_bound",
+)
+
+
+class BenchFileError(ValueError):
+    """A benchmark file without a usable scale series; the message names the file."""
+
+
+@dataclass(frozen=True)
+class ScaleSeries:
+    """One entry per object count `n` (ascending); NaN where the benchmark did not measure it.
+    Times in seconds, gaps in percent of the exact objective (or of HiGHS' bound)."""
+
+    n: np.ndarray
+    measures: dict[str, np.ndarray]  # By `MEASURES` name.
+
+    def as_json(self) -> dict:
+        return {
+            "n_objects": self.n.tolist(),
+            **{
+                k: [None if math.isnan(v) else v for v in a.tolist()]
+                for k, a in self.measures.items()
+            },
+        }
+
+
+def ReadScaleSeries(path: Path) -> ScaleSeries:
+    """The scale series in a file of benchmark JSON lines (other benchmarks' lines and blank
+    lines are skipped; a later line for the same row wins)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise BenchFileError(f"{path}: cannot read the benchmark results ({e.strerror})") from e
+    values: dict[int, dict[str, float]] = {}
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except ValueError as e:
+            raise BenchFileError(f"{path}:{number}: not a JSON line") from e
+        match = _ROW.match(str(row.get("name", "")))
+        if match and match["measure"] in MEASURES:
+            value = row.get("value")
+            values.setdefault(int(match["n"]), {})[match["measure"]] = (
+                math.nan if value is None else float(value)
+            )
+    if not values:
+        raise BenchFileError(
+            f"{path}: no placement_scale_* rows; make them with "
+            "`python -m benchmarks.run --only scale_n > FILE`"
+        )
+    n = np.array(sorted(values))
+    return ScaleSeries(
+        n=n,
+        measures={m: np.array([values[k].get(m, math.nan) for k in n]) for m in MEASURES},
+    )
+
+
+def ScalePlot(series: ScaleSeries, exact_limit_s: float | None = None):
+    """Two panels against the number of objects: solve times (log scale; an exact solve that
+    hit its time limit is drawn hollow) and the LP method's gap in percent. Returns a Figure."""
+    figure = NewFigure(10.0, 4.0)
+    times, gaps = figure.subplots(1, 2)
+    m, n = series.measures, series.n
+    lp = m["lp_build_solve"]
+    times.plot(n, lp, "o-", color="tab:blue", label="LP relaxation: build + Clp solve")
+    times.plot(
+        n, lp + m["rounding"], "s-", color="tab:green", label="LP method: + rounding, polish"
+    )
+    optimal = m["exact_optimal"] == 1.0
+    times.plot(n, m["exact_highs"], "-", color="tab:red")
+    times.plot(
+        n[optimal], m["exact_highs"][optimal], "o", color="tab:red", label="exact (HiGHS), optimal"
+    )
+    times.plot(
+        n[~optimal],
+        m["exact_highs"][~optimal],
+        "o",
+        markerfacecolor="white",
+        color="tab:red",
+        label="exact (HiGHS), stopped at its time limit",
+    )
+    if exact_limit_s is not None:
+        times.axhline(exact_limit_s, color="tab:red", linestyle=":", linewidth=0.8)
+    times.set_yscale("log")
+    times.set_xlabel("objects")
+    times.set_ylabel("seconds (one core)")
+    times.set_title("solve time", fontsize=9)
+    times.legend(fontsize=7)
+    gaps.axhline(0.0, color="0.6", linewidth=0.8)
+    gaps.axhline(1.0, color="0.3", linestyle=":", linewidth=0.8, label="target: 1 %")
+    gaps.plot(n, m["gap"], "o-", color="tab:blue", label="LP method vs exact incumbent")
+    gaps.plot(n, m["gap_unpolished"], "^--", color="tab:cyan", label="rounding alone (no polish)")
+    gaps.plot(n, m["gap_to_bound"], "s-", color="tab:purple", label="LP method vs HiGHS' bound")
+    gaps.set_xlabel("objects")
+    gaps.set_ylabel("gap, % (below 0: better than HiGHS found)")
+    gaps.yaxis.label.set_size(8)
+    gaps.set_title("optimality gap of the LP method", fontsize=9)
+    gaps.legend(fontsize=7)
+    for axes in (times, gaps):
+        axes.set_xscale("log")
+        axes.set_xticks(n, [str(k) for k in n])
+        axes.minorticks_off()
+        axes.grid(color="0.92", linewidth=0.6)
+        axes.tick_params(labelsize=8)
+    figure.tight_layout()
+    return figure
+
+
+def SaveScalePlot(series: ScaleSeries, path: Path, exact_limit_s: float | None = None) -> Path:
+    """Writes `ScalePlot` as a PNG at `path`."""
+    return SaveFigure(ScalePlot(series, exact_limit_s), path)
+
+
+def RenderScaleMarkdown(
+    series: ScaleSeries, bench_json: Path, plot: str | None = None, command: str | None = None
+) -> str:
+    """A Markdown page: the series as a table, and the plot; `command` is how it was made."""
+    command = command or (
+        f"drake-place evaluate ilp-scale --bench-json {bench_json} --markdown FILE --plots DIR"
+    )
+    m = series.measures
+    out = [
+        "## The placement ILP at scale",
+        "",
+        f"From `{bench_json}` (measured by `python -m benchmarks.run --only scale_n`, one core, "
+        "synthetic problems of `optimization.synthetic` with round(13 n / 51) areas); "
+        f"regenerate with `{command}`.",
+        "",
+        "| objects | variables | constraints | LP build + solve (s) | rounding + polish (s) | "
+        "exact HiGHS (s) | exact optimal | gap (%) | gap to bound (%) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for i, k in enumerate(series.n):
+        optimal = m["exact_optimal"][i]
+        out.append(
+            f"| {k} | {_fmt(m['variables'][i], '.0f')} | {_fmt(m['constraints'][i], '.0f')} | "
+            f"{_fmt(m['lp_build_solve'][i], '.3g')} | {_fmt(m['rounding'][i], '.3g')} | "
+            f"{_fmt(m['exact_highs'][i], '.3g')} | "
+            f"{'–' if math.isnan(optimal) else ('yes' if optimal == 1.0 else 'no (time limit)')} | "
+            f"{_fmt(m['gap'][i], '.2f')} | {_fmt(m['gap_to_bound'][i], '.2f')} |"
+        )
+    out += [
+        "",
+        "Gap: (exact - LP method) / |exact| of the log-potential objective; against HiGHS' "
+        "incumbent when it stopped at its time limit (negative: the LP method found better), "
+        "and against its proven bound (an upper bound on the true gap).",
+    ]
+    if plot is not None:
+        out += ["", f"![solve time and gap against the number of objects]({plot})"]
+    return "\n".join(out) + "\n"
+
+
+def _fmt(value: float, spec: str) -> str:
+    return "–" if math.isnan(value) else format(value, spec)
+
+
+def WriteScaleReport(
+    bench_json: Path,
+    json_path: Path | None = None,
+    markdown_path: Path | None = None,
+    plots_dir: Path | None = None,
+) -> WrittenOutputs:
+    """The scale series of a benchmark file as JSON, Markdown and `plots_dir/ilp_scale.png`;
+    each only when asked."""
+    from drake_place.json_output import WriteJson
+
+    series = ReadScaleSeries(bench_json)
+    if json_path is not None:
+        WriteJson(json_path, series.as_json() | {"bench_json": str(bench_json)})
+    plot = None
+    if plots_dir is not None:
+        plot = SaveScalePlot(series, Path(plots_dir) / "ilp_scale.png")
+    if markdown_path is not None:
+        markdown_path = Path(markdown_path)
+        markdown_path.parent.mkdir(parents=True, exist_ok=True)
+        link = None if plot is None else RelativeLink(plot, markdown_path)
+        command = ReportCommand("ilp-scale", json_path, markdown_path, plots_dir)
+        command = command.replace("ilp-scale", f"ilp-scale --bench-json {bench_json}", 1)
+        markdown_path.write_text(RenderScaleMarkdown(series, bench_json, link, command))
+    return WrittenOutputs(json_path, markdown_path, plot)
