@@ -172,7 +172,9 @@ def PerceivedClouds(
         if item.kind != "model":
             continue
         scenario.directives.append(
-            ModelDirective(add_model=AddModel(name=item.name, file=str(item.model_path.resolve())))
+            ModelDirective(
+                add_model=AddModel(name=item.name, file=item.model_path.resolve().as_uri())
+            )
         )
         scenario.directives.append(
             ModelDirective(
@@ -200,7 +202,7 @@ def PerceivedClouds(
         scenario.objects.append(
             ObjectInstance(
                 name=item.name,
-                file=str(item.model_path.resolve()),
+                file=item.model_path.resolve().as_uri(),
                 X_WO=Transform(X_WStart[item.name]),
             )
         )

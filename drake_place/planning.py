@@ -122,7 +122,9 @@ def PlanScenario(
 
     seconds: dict[str, float] = {}
     start = time.perf_counter()
-    perception = PerceiveScenario(scenario, seed=seed, noise=noise, source=source)
+    perception = PerceiveScenario(
+        scenario, seed=seed, noise=noise, source=source, progress=progress
+    )
     seconds["perception"] = time.perf_counter() - start
     X_WM = {o.name: RigidTransform(o.X_WO.GetDeterministicValue()) for o in scenario.objects}
     # Objects at the training clouds' density (5 mm), which also bounds the scoring time.

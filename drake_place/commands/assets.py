@@ -3,21 +3,35 @@
 from __future__ import annotations
 
 import argparse
-import json
+import logging
 
 NAME = "assets"
 HELP = "list the object and placing-area libraries (name, category or kind, file)"
-EXAMPLE = "drake-place assets --json"
+EXAMPLE = "drake-place assets --json out/assets.json"
+
+_LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", action="store_true", help="print JSON")
+    from drake_place.json_output import STDOUT
+
+    parser.add_argument(
+        "--json",
+        nargs="?",
+        const=STDOUT,
+        default=None,
+        metavar="FILE",
+        help='write {"objects": [...], "areas": [...]} to FILE (print it when no FILE is given)',
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    from station.library import LoadLibrary
+    from drake_place.json_output import CheckWritable, EmitJson
+    from station.library import INDEX_PATH, LoadLibrary
 
+    CheckWritable(args.json)
     library = LoadLibrary()
+    _LOG.info("%s: %d objects, %d areas", INDEX_PATH, len(library.objects), len(library.areas))
     data = {
         "objects": [
             {"name": o.name, "category": o.category, "file": o.file}
@@ -26,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
         "areas": [{"name": a.name, "kind": a.kind, "file": a.file} for a in library.areas.values()],
     }
     if args.json:
-        print(json.dumps(data, indent=2))
+        EmitJson(args.json, data)
         return 0
     print(f"{len(data['objects'])} objects in {len(library.categories)} categories:")
     for category in library.categories:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from drake_place.json_output import WriteJson
+from drake_place.json_output import CheckWritable, WriteJson
 
 NAME = "demo"
 HELP = "run the main job on the embedded default scenario (perceive, score, plan, place)"
@@ -40,6 +40,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.step and args.no_meshcat:
         raise UserError("--step needs Meshcat (drop --no-meshcat)")
+    CheckWritable(args.json, "--json")
+    if not args.no_meshcat:
+        CheckWritable(args.html, "--html")
     result = RunDemo(
         scenario_name=args.scenario,
         scenario_text=args.scenario_text,

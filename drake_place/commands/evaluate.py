@@ -5,6 +5,7 @@ paper's figures, as JSON, Markdown and plots (ROC curves, bar charts); or what a
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 NAME = "evaluate"
@@ -13,10 +14,11 @@ HELP = (
     "charts), plot a model's learnt feature weights, or plot the ILP's scale series"
 )
 EXAMPLE = (
-    "drake-place evaluate table2 --json reports/table2.json --markdown reports/table2.md "
-    "--plots reports"
+    "drake-place evaluate features --json out/features.json --markdown out/features.md --plots out"
 )
 TABLES = ("table1", "table2", "table5", "table6")
+
+_LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -76,7 +78,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from drake_place.json_output import CheckWritable
+
     _check_options(args)
+    CheckWritable(args.json)
+    CheckWritable(args.markdown, "--markdown")
+    if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
+        from drake_place.errors import UserError
+
+        raise UserError(f"--plots {args.plots}: is a file; expected a folder for the PNGs")
     if args.experiment == "features":
         written = _features(args)
     elif args.experiment == "ilp-scale":
@@ -131,6 +141,12 @@ def _table(args: argparse.Namespace):
         if args.from_json is not None:
             result = ReadExperimentJson(args.experiment, args.from_json, page=args.markdown)
         else:
+            _LOG.info(
+                "%s on %s, seed %d",
+                args.experiment,
+                args.dataset or "its default dataset",
+                args.seed,
+            )
             result = RunExperiment(args.experiment, args.dataset, seed=args.seed)
     except (MissingDatasetError, MissingResultsError, DatasetError) as e:
         raise UserError(str(e)) from e
@@ -150,6 +166,7 @@ def _features(args: argparse.Namespace):
     from drake_place.learning.model_file import ModelFileError
 
     model = args.model if args.model is not None else DefaultModelPath()
+    _LOG.info("feature weights of %s", model)
     try:
         return WriteFeatureImportanceReport(model, args.json, args.markdown, args.plots)
     except ModelFileError as e:

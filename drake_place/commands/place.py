@@ -4,11 +4,22 @@ user's areas, as JSON."""
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 NAME = "place"
 HELP = "rank placements of your objects (SDFormat/URDF, mesh or cloud files) on your areas"
-EXAMPLE = "drake-place place --area rack.sdf --object plate.obj --top 5 --json out/place.json"
+EXAMPLE = (
+    "drake-place place --area station/models/areas/dish_rack_spikes_1.sdf "
+    "--object station/models/objects/plate_1.sdf --perfect-clouds --top 5 --json out/place.json"
+)
+# An object fits on none of the areas when even its thinnest side is longer than this many
+# times the longest horizontal side of the largest area: sampling would only balance it on top
+# (and a huge object's cloud takes minutes to score). The shipped library's tightest pair, a
+# martini glass on a pen cup, is at 1.4.
+FIT_RATIO = 3.0
+
+_LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,8 +75,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from drake_place.errors import UserError
-    from drake_place.json_output import WriteJson
+    from drake_place.json_output import CheckWritable, WriteJson
     from drake_place.placing import (
         ParsePose,
         PerceivedClouds,
@@ -78,22 +91,35 @@ def run(args: argparse.Namespace) -> int:
 
     if args.top < 1:
         raise UserError(f"--top {args.top}: expected at least 1")
+    if not args.density > 0:
+        raise UserError(f"--density {args.density}: expected a positive density (kg/m^3)")
+    if args.spacing is not None and not args.spacing > 0:
+        raise UserError(f"--spacing {args.spacing}: expected a positive grid spacing (m)")
+    CheckWritable(args.json)
     poses = args.area_pose or []
     if len(poses) > len(args.area):
         raise UserError(f"{len(poses)} --area-pose for {len(args.area)} --area")
-    import numpy as np
-
     X_WA = [ParsePose(p, "--area-pose") for p in poses]
     X_WA += [np.eye(4)] * (len(args.area) - len(X_WA))
     model = LoadPlacementModelForUser(args.model)
     taken: set[str] = set()
     areas = ResolveUserFiles(args.area, "--area", args.cache, taken, args.density)
     objects = ResolveUserFiles(args.object, "--object", args.cache, taken, args.density)
+    for what, items in (("--area", areas), ("--object", objects)):
+        for item in items:
+            made = "" if item.model_path in (None, item.path) else f" made into {item.model_path}"
+            _LOG.info("%s %s: %s%s", what, item.path, item.kind, made)
     clouds = PerfectClouds if args.perfect_clouds else PerceivedClouds
     try:
         object_clouds, area_clouds = clouds(objects, areas, X_WA, args.seed, args.package_xml)
     except PackageXmlError as e:
         raise UserError(str(e)) from e
+    for o in object_clouds:
+        _LOG.info("object %s: %d points", o.name, len(o.cloud_O.xyz))
+    for a in area_clouds:
+        _LOG.info("area %s: %d points", a.name, len(a.cloud_W.xyz))
+    if len(objects) == 1 or not args.allow_unplaced:
+        CheckObjectsFit(objects, object_clouds, area_clouds)
     result = PlaceClouds(
         object_clouds,
         area_clouds,
@@ -104,6 +130,8 @@ def run(args: argparse.Namespace) -> int:
         solver=args.solver,
         allow_unplaced=args.allow_unplaced,
     )
+    seconds = ", ".join(f"{step} {t:.2f} s" for step, t in result["seconds"].items())
+    _LOG.info("scored %d candidate placements (%s)", result["num_scored"], seconds)
     WriteJson(args.json, result)
     for p in result["placements"]:
         if p["rank"] == 1:
@@ -111,3 +139,23 @@ def run(args: argparse.Namespace) -> int:
             print(f"{p['object']}: on {p['base']} at ({t}) m, score {p['score']:.3f}")
     print(f"wrote {args.json}")
     return 0
+
+
+def CheckObjectsFit(objects, object_clouds, area_clouds) -> None:
+    """Raises UserError naming the first object whose thinnest side is more than FIT_RATIO
+    times the longest horizontal side of every area."""
+    import numpy as np
+
+    from drake_place.errors import UserError
+
+    area_side = max(float(np.ptp(a.cloud_W.xyz[:, :2], axis=0).max()) for a in area_clouds)
+    for item, cloud in zip(objects, object_clouds, strict=True):
+        xyz = cloud.cloud_O.xyz - cloud.cloud_O.xyz.mean(axis=0)
+        principal = xyz @ np.linalg.eigh(xyz.T @ xyz)[1]
+        thinnest = min(float(np.ptp(xyz, axis=0).min()), float(np.ptp(principal, axis=0).min()))
+        if thinnest > FIT_RATIO * area_side:
+            raise UserError(
+                f"--object {item.path}: fits on none of the areas: its thinnest side is "
+                f"{thinnest:.2f} m, more than {FIT_RATIO:g} times the longest side of the "
+                f"largest area ({area_side:.2f} m)"
+            )

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     import copy
 
     from drake_place.errors import UserError
-    from drake_place.json_output import WriteJson
+    from drake_place.json_output import CheckWritable, WriteJson
     from drake_place.meshcat_session import StartMeshcat
     from drake_place.run_scenario import RunScenario
     from drake_place.scene_view import LoadUserScenario, WriteStaticHtml
@@ -40,6 +40,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise UserError(f"--trials {args.trials}: expected at least 1")
+    for flag, path in (("--json", args.json), ("--html", args.html), ("--diagram", args.diagram)):
+        CheckWritable(path, flag)
     scenario, source = LoadUserScenario(args.scenario, args.scenario_text)
     if args.robot is not None and args.robot != scenario.robot.kind:
         SwapRobot(scenario, args.robot)

@@ -3,23 +3,46 @@
 from __future__ import annotations
 
 import argparse
-import json
+import logging
+import time
+from pathlib import Path
 
 NAME = "scenarios"
 HELP = "list the shipped scenarios with their area and object counts"
-EXAMPLE = "drake-place scenarios --json"
+EXAMPLE = "drake-place scenarios --json out/scenarios.json"
+
+_LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", action="store_true", help="print JSON")
+    from drake_place.json_output import STDOUT
+
+    parser.add_argument(
+        "--json",
+        nargs="?",
+        const=STDOUT,
+        default=None,
+        metavar="FILE",
+        help="write the rows as JSON to FILE (print them when no FILE is given)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
+    from drake_place.json_output import CheckWritable, EmitJson
     from drake_place.scenario_listing import ListScenarios
 
+    CheckWritable(args.json)
+    start = time.perf_counter()
     rows = ListScenarios()
+    folder = {str(Path(row["file"]).parent) for row in rows}
+    _LOG.info(
+        "loaded %d shipped scenarios from %s in %.2f s",
+        len(rows),
+        ", ".join(sorted(folder)),
+        time.perf_counter() - start,
+    )
     if args.json:
-        print(json.dumps(rows, indent=2))
+        EmitJson(args.json, rows)
         return 0
     print(f"{'name':<24} {'robot':<6} {'areas':>5} {'objects':>7}")
     for row in rows:

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import time
 from pathlib import Path
 
 NAME = "show"
 HELP = "open a scenario's station in Meshcat (or write it as static HTML)"
 EXAMPLE = "drake-place show starter --html out/starter.html"
+
+_LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -20,6 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from drake_place.json_output import CheckWritable
     from drake_place.meshcat_session import StartMeshcat
     from drake_place.scene_view import (
         BuildStation,
@@ -28,10 +32,19 @@ def run(args: argparse.Namespace) -> int:
         WriteStaticHtml,
     )
 
+    CheckWritable(args.html, "--html")
     scenario, source = LoadUserScenario(args.scenario, args.scenario_text)
+    _LOG.info("scenario from %s", source)
     meshcat = StartMeshcat(0 if args.html and args.port is None else args.port)
+    start = time.perf_counter()
     station = BuildStation(scenario, source, meshcat)
     PublishStation(station)
+    _LOG.info(
+        "station built and published in %.1f s: areas %s, objects %s",
+        time.perf_counter() - start,
+        ", ".join(station.area_names) or "none",
+        ", ".join(station.object_names) or "none",
+    )
     if args.html:
         print(f"wrote {WriteStaticHtml(meshcat, args.html)}")
         return 0

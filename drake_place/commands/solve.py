@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 NAME = "solve"
 HELP = "perceive a scenario, score every placement and solve the placement program (JSON plan)"
 EXAMPLE = "drake-place solve small_table --solver lp --top-k 10 --json out/plan.json"
+
+_LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +26,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", type=Path, required=True, metavar="OUT", help="output JSON")
     parser.add_argument("--model", type=Path, default=None, help="model file (default: shipped)")
-    parser.add_argument("--seed", type=int, default=None, help="seed of noise and sampling")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of sensor noise and sampling (default: the scenario's random_seed)",
+    )
     parser.add_argument("--allow-unplaced", action="store_true", help="return partial plans")
     parser.add_argument("--no-noise", action="store_true", help="ideal depth, no Kinect noise")
     parser.add_argument("--scenario-text", default="{}", help="inline YAML overriding the scenario")
@@ -31,29 +39,50 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import WriteJson
+    from drake_place.json_output import CheckWritable, WriteJson
     from drake_place.planning import PlanScenario, PlanToJson
     from drake_place.scene_view import LoadUserScenario
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from station.scenario import ScenarioError
 
     if args.top_k < 1:
         raise UserError(f"--top-k {args.top_k}: expected at least 1")
+    CheckWritable(args.json)
     scenario, source = LoadUserScenario(args.scenario, args.scenario_text)
+    # One seed for perception and sampling alike: --seed, else the scenario's.
+    seed = scenario.random_seed if args.seed is None else args.seed
     model = LoadPlacementModelForUser(args.model)
-    result = PlanScenario(
-        scenario,
-        model,
-        solver=args.solver,
-        top_k=args.top_k,
-        allow_unplaced=args.allow_unplaced,
-        seed=args.seed,
-        noise=False if args.no_noise else None,
-        source=source,
+    _LOG.info(
+        "scenario from %s: %d objects, %d areas; seed %d",
+        source,
+        len(scenario.objects),
+        len(scenario.area_kinds),
+        seed,
     )
-    out = PlanToJson(result.plan) | {"seconds": result.seconds}
+    try:
+        result = PlanScenario(
+            scenario,
+            model,
+            solver=args.solver,
+            top_k=args.top_k,
+            allow_unplaced=args.allow_unplaced,
+            seed=seed,
+            noise=False if args.no_noise else None,
+            source=source,
+        )
+    except ScenarioError as e:
+        raise UserError(str(e)) from e
+    out = PlanToJson(result.plan) | {
+        "seconds": result.seconds,
+        "seed": seed,
+        "not_perceived": list(result.missing),
+    }
+    _LOG.info("seconds: %s", ", ".join(f"{k} {v:.2f}" for k, v in result.seconds.items()))
     WriteJson(args.json, out)
     for p in out["plan"]:
         print(f"{p['object']:>24} -> {p['base']:<28} score {p['score']:8.3f}")
+    if result.missing:
+        print(f"not seen (left out of the plan): {', '.join(result.missing)}")
     gap = "n/a" if out["gap"] is None else f"{100 * out['gap']:.2f} %"
     print(
         f"objective {out['objective']:.3f}, LP bound {out['lp_bound']}, gap {gap}, "

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 NAME = "train"
 HELP = "train a placement model (stability SVM + semantic SVM) from datasets or specs"
 EXAMPLE = (
-    "drake-place train single_object --model shared --kernel linear --out out/model.npz "
-    "--placements-per-pair 600"
+    "drake-place train tiny --model shared --kernel linear --no-semantic "
+    "--out out/tiny_model.npz --json out/tiny_model.json"
 )
+
+_LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,7 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="stability SVM kernel (poly: quadratic; shared is linear only)",
     )
     parser.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of every random choice of training (a spec built first uses its own seed)",
+    )
     parser.add_argument(
         "--semantic",
         default="semantic",
@@ -100,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from drake_place.errors import UserError
-    from drake_place.json_output import WriteJson
+    from drake_place.json_output import CheckWritable, WriteJson
     from drake_place.learning.model_file import ModelFileError
     from drake_place.learning.training import (
         ResolveDataset,
@@ -115,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--workers {args.workers}: expected at least 1")
     if args.max_rows_per_task is not None and args.max_rows_per_task < 2:
         raise UserError(f"--max-rows-per-task {args.max_rows_per_task}: expected at least 2")
+    CheckWritable(args.out, "--out")
+    CheckWritable(args.json)
     options = TrainingOptions(
         model=args.model,
         kernel=args.kernel,
@@ -132,9 +142,11 @@ def run(args: argparse.Namespace) -> int:
         stability_dir = ResolveDataset(
             args.dataset, placements_per_pair=args.placements_per_pair, workers=args.workers
         )
+        _LOG.info("stability dataset: %s", stability_dir)
         semantic_dir = None
         if not args.no_semantic:
             semantic_dir = ResolveDataset(args.semantic, workers=args.workers)
+            _LOG.info("semantic dataset: %s", semantic_dir)
         model, summary = TrainPlacementModel(stability_dir, semantic_dir, options)
         path = model.Save(args.out)
     except (TrainingError, ModelFileError) as e:

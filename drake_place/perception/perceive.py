@@ -203,13 +203,18 @@ def PerceiveScenario(
     package_xmls: Sequence[Path] = (),
     source: str = "scenario",
     survey_areas: bool = True,
+    progress: bool = False,
 ) -> Perception:
     """Renders the scenario's cameras and the objects' scans; returns one cloud per object (fused
     from `num_views` views) and per area (from the scene's cameras), in W. `noise` and `seed`,
     when given, override `scenario.sensor_noise.enabled` and `scenario.random_seed`. Raises
     ScenarioError (naming `source`) when the scenario cannot be built. `survey_areas` adds one
-    Kinect per area (see SurveyCameras) so that areas out of the robot's view are seen too."""
+    Kinect per area (see SurveyCameras) so that areas out of the robot's view are seen too.
+    `progress` shows a bar over the four steps (build, areas, scans, objects) on stderr."""
+    from tqdm import tqdm
+
     config = config or PreprocessConfig()
+    bar = tqdm(total=4, desc="perceive", unit="step", disable=not progress)
     seconds: dict[str, float] = {}
     scenario = copy.deepcopy(scenario)
     if noise is not None:
@@ -232,11 +237,13 @@ def PerceiveScenario(
         for c in scene.camera_names
     ]
     seconds["build_scene"] = time.perf_counter() - start
+    bar.update()
     start = time.perf_counter()
     areas = PerceivedScene(missing=scene.area_names)
     if area_views:
         areas = _perceive_station(scene, area_views, (), scene.area_names, config)
     seconds["perceive_areas"] = time.perf_counter() - start
+    bar.update()
 
     # Objects: scanned alone from num_views views, then moved back to their start poses.
     start = time.perf_counter()
@@ -248,6 +255,7 @@ def PerceiveScenario(
         for camera in setup.cameras
     ]
     seconds["build_scan"] = time.perf_counter() - start
+    bar.update()
     start = time.perf_counter()
     scanned = PerceivedScene()
     if setups:
@@ -261,6 +269,8 @@ def PerceiveScenario(
         cloud = segment.cloud.transformed(X_StartSpot.GetAsMatrix4())
         objects.append(dataclasses.replace(segment, cloud=cloud))
     seconds["perceive_objects"] = time.perf_counter() - start
+    bar.update()
+    bar.close()
 
     missing = tuple(scanned.missing) + tuple(areas.missing)
     if missing:
