@@ -1,14 +1,20 @@
 """The whole placing pipeline as one Drake diagram (issue 9, "One diagram"):
 
-    station cameras -> PerceptionSystem -> PlacementScorer -> PlacementPlanner -> PlanToTasks
-        -> PickAndPlaceController -> the station's arm, hand (and base) controllers -> plant
+    station cameras -> PerceptionSystem -> PlacementScorer -> PlacementVerifier
+        -> PlacementPlanner -> PlanToTasks -> TaskLatch -> PickAndPlaceController
+        -> the station's arm, hand (and base) controllers -> plant
 
-with Meshcat. Perception, scoring and planning run once, when the controller reads its `tasks`
-input at initialisation (t = 0): their outputs are cached and nothing downstream asks again.
+with Meshcat. Perception, scoring and planning run once, when the TaskLatch reads the tasks as
+the simulator initialises (t = 0); the controller reads the latched tasks, so nothing asks the
+pipeline again once the objects move.
 
 Cameras: the scenario's own, one survey Kinect per area (perception.perceive.SurveyCameras) and
 `scan_views` Kinects around each object's start pose (the paper's robot scanned the objects),
 each contributing only to the segment it looks at.
+
+The PlacementVerifier (scoring.placement_verification) keeps, per object and area, the best
+candidates that the arm can reach and that stay put when simulated (the paper's known-model
+mode); `verify=None` hands the scorer's candidates to the planner unchecked.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from drake_place.perception.perception_system import AddPerceptionSystem, Statio
 from drake_place.perception.preprocessing import PreprocessConfig
 from drake_place.perception.segmentation import LabelSegmentMap
 from drake_place.scoring.placement_scorer import PlacementScorer, ScorerConfig
+from drake_place.scoring.placement_verification import PlacementVerifier, VerificationConfig
 from optimization.placement_planner_system import PlacementPlanner
 from optimization.plan import Plan
 from optimization.ranked_placements import RankedPlacements
@@ -63,17 +70,32 @@ def _alternatives(ranked: RankedPlacements, name: str, first: np.ndarray, count:
     return chosen
 
 
-def PlanTasks(plan: Plan, ranked: RankedPlacements, alternatives: int = 3) -> list:
+def PlanTasks(
+    plan: Plan,
+    ranked: RankedPlacements,
+    alternatives: int = 3,
+    start_heights_m: dict[str, float] | None = None,
+) -> list:
     """Pick-and-place tasks for a plan: objects on areas first, then piles from the bottom up;
-    each task's placements are the planned one and then `alternatives` next-best direct ones
-    (the paper retried with the next-best placement when one was unreachable)."""
+    among those, the objects that start highest first (the top of a starting pile is picked
+    before what it lies on; `start_heights_m` gives each object's start z, m). Each task's
+    placements are the planned one and then `alternatives` next-best direct ones (the paper
+    retried with the next-best placement when one was unreachable)."""
     placements = {p.object: p for p in plan.placements}
+    heights = start_heights_m or {}
 
     def depth(name: str) -> int:
         p = placements[name]
         return 0 if p.base_kind == "area" else 1 + depth(p.base)
 
-    order = sorted(placements, key=lambda n: (depth(n), plan.placements.index(placements[n])))
+    order = sorted(
+        placements,
+        key=lambda n: (
+            depth(n),
+            -round(heights.get(n, 0.0), 3),
+            plan.placements.index(placements[n]),
+        ),
+    )
     tasks = []
     for name in order:
         p = placements[name]
@@ -97,11 +119,13 @@ class PlanToTasks(LeafSystem):
       `ranked_placements` (abstract RankedPlacements): for the next-best alternatives.
     Output port:
       `tasks` (abstract list[PickAndPlaceTask]), see PlanTasks.
+    Constructor: `alternatives` per task, `start_heights_m` (object -> start z, m).
     """
 
-    def __init__(self, alternatives: int = 3):
+    def __init__(self, alternatives: int = 3, start_heights_m: dict[str, float] | None = None):
         super().__init__()
         self._alternatives = alternatives
+        self._heights = dict(start_heights_m or {})
         self._plan = self.DeclareAbstractInputPort(
             name="plan", model_value=AbstractValue.Make(Plan())
         )
@@ -115,7 +139,29 @@ class PlanToTasks(LeafSystem):
     def _CalcTasks(self, context, output) -> None:
         plan = self._plan.Eval(context)
         ranked = self._ranked.Eval(context)
-        output.set_value(PlanTasks(plan, ranked, self._alternatives))
+        output.set_value(PlanTasks(plan, ranked, self._alternatives, self._heights))
+
+
+class TaskLatch(LeafSystem):
+    """Holds the tasks it reads at initialisation, so that the controller never asks the
+    pipeline again: the cameras' images depend on the whole state, and once the simulation
+    starts every state change would otherwise re-run perception, scoring and planning.
+
+    Input port: `tasks` (abstract list[PickAndPlaceTask]). Output port: `latched_tasks`, the
+    value read when the simulator was initialised (an empty list before that).
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._input = self.DeclareAbstractInputPort(
+            name="tasks", model_value=AbstractValue.Make([])
+        )
+        self._state = self.DeclareAbstractState(AbstractValue.Make([]))
+        self.DeclareStateOutputPort("latched_tasks", self._state)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._Latch)
+
+    def _Latch(self, context, state) -> None:
+        state.get_mutable_abstract_state(self._state).set_value(list(self._input.Eval(context)))
 
 
 def ObjectScanCameras(scenario: Scenario, num_views: int) -> dict[str, tuple[str, object]]:
@@ -133,6 +179,9 @@ def ObjectScanCameras(scenario: Scenario, num_views: int) -> dict[str, tuple[str
             )
     return cameras
 
+
+# The PlacementVerifier's settings unless told otherwise.
+DEFAULT_VERIFICATION = VerificationConfig()
 
 # Margin (m) kept inside a fixed-base arm's published reach for the placements it is given.
 REACH_MARGIN_M = 0.06
@@ -159,6 +208,7 @@ class PipelineDiagram:
     diagram: Diagram
     station: Station
     scorer: PlacementScorer
+    verifier: PlacementVerifier | None
     planner: PlacementPlanner
     controller: object  # station.control.controller.PickAndPlaceController
     seconds: dict[str, float] = field(default_factory=dict)
@@ -178,8 +228,10 @@ def BuildPipeline(
     seed: int = 0,
     source: str = "scenario",
     package_xmls: Sequence = (),
+    verify: VerificationConfig | None = DEFAULT_VERIFICATION,
 ) -> PipelineDiagram:
-    """Builds the one-diagram pipeline for `scenario` (not modified)."""
+    """Builds the one-diagram pipeline for `scenario` (not modified); `verify` None skips
+    the PlacementVerifier."""
     from station.control.controller import PickAndPlaceController
     from station.control.diagram import ConnectController
 
@@ -220,7 +272,12 @@ def BuildPipeline(
         PlacementPlanner(solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)
     )
     planner.set_name("placement_planner")
-    to_tasks = builder.AddSystem(PlanToTasks(alternatives))
+    verifier = None
+    if verify is not None:
+        verifier = builder.AddSystem(PlacementVerifier(scenario, verify, seed))
+        verifier.set_name("placement_verifier")
+    heights = {name: float(X[2, 3]) for name, X in X_WM.items()}
+    to_tasks = builder.AddSystem(PlanToTasks(alternatives, heights))
     to_tasks.set_name("plan_to_tasks")
     controller = builder.AddSystem(PickAndPlaceController(scenario, [], seed=seed))
     controller.set_name("pick_and_place_controller")
@@ -228,24 +285,31 @@ def BuildPipeline(
     builder.Connect(segments, scorer.GetInputPort("object_clouds"))
     builder.Connect(segments, scorer.GetInputPort("area_clouds"))
     ranked = scorer.GetOutputPort("ranked_placements")
+    if verifier is not None:
+        builder.Connect(ranked, verifier.GetInputPort("ranked_placements"))
+        ranked = verifier.GetOutputPort("verified_placements")
     builder.Connect(ranked, planner.GetInputPort("ranked_placements"))
     builder.Connect(planner.GetOutputPort("plan"), to_tasks.GetInputPort("plan"))
     builder.Connect(ranked, to_tasks.GetInputPort("ranked_placements"))
-    builder.Connect(to_tasks.GetOutputPort("tasks"), controller.GetInputPort("tasks"))
+    latch = builder.AddSystem(TaskLatch())
+    latch.set_name("task_latch")
+    builder.Connect(to_tasks.GetOutputPort("tasks"), latch.GetInputPort("tasks"))
+    builder.Connect(latch.GetOutputPort("latched_tasks"), controller.GetInputPort("tasks"))
     ConnectController(builder, station, controller)
     for i in range(station.diagram.num_output_ports()):
         port = station.diagram.get_output_port(i)
         builder.ExportOutput(port, port.get_name())
-    for port_name in ("plan", "ranked_placements", "tasks", "task_logs", "segments"):
-        system = {
-            "plan": planner,
-            "ranked_placements": scorer,
-            "tasks": to_tasks,
-            "task_logs": controller,
-            "segments": perception,
-        }[port_name]
-        builder.ExportOutput(system.GetOutputPort(port_name), port_name)
+    exported = {
+        "plan": planner.GetOutputPort("plan"),
+        "ranked_placements": scorer.GetOutputPort("ranked_placements"),
+        "verified_placements": ranked,
+        "tasks": to_tasks.GetOutputPort("tasks"),
+        "task_logs": controller.GetOutputPort("task_logs"),
+        "segments": perception.GetOutputPort("segments"),
+    }
+    for port_name, port in exported.items():
+        builder.ExportOutput(port, port_name)
     diagram = builder.Build()
     diagram.set_name("drake_place_pipeline")
     seconds["build"] = time.perf_counter() - start
-    return PipelineDiagram(diagram, station, scorer, planner, controller, seconds)
+    return PipelineDiagram(diagram, station, scorer, verifier, planner, controller, seconds)

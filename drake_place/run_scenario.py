@@ -83,8 +83,11 @@ def RunScenario(
     # Perception, scoring and planning: evaluated once, as the controller initialises.
     start = time.perf_counter()
     plan = diagram.GetOutputPort("plan").Eval(context)
+    diagram.GetOutputPort("tasks").Eval(context)  # Cached for the TaskLatch's initialisation.
     timings["perceive_score_plan_s"] = time.perf_counter() - start
     timings.update({f"scoring_{k}_s": v for k, v in pipeline.scorer.last_seconds.items()})
+    if pipeline.verifier is not None:
+        timings["verify_s"] = pipeline.verifier.last_report.seconds.get("total", 0.0)
     timings["program_s"] = plan.build_seconds + plan.solve_seconds
     if step is not None:
         step.Wait("plan")
@@ -93,12 +96,14 @@ def RunScenario(
     start = time.perf_counter()
     simulator.Initialize()
     controller_context = pipeline.controller.GetMyContextFromRoot(context)
-    tasks = diagram.GetOutputPort("tasks").Eval(context)
-    deadline = max_time_per_task_s * max(1, len(tasks)) + 5.0
+    # The plan's size bounds the run; the tasks themselves are read from the controller (the
+    # ones it took), so that nothing re-evaluates perception once the objects have moved.
+    deadline = max_time_per_task_s * max(1, len(plan.placements)) + 5.0
     while not pipeline.controller.Finished(controller_context) and context.get_time() < deadline:
         simulator.AdvanceTo(context.get_time() + 0.5)
     settle_s = max(settle_s, 1.0)
     simulator.AdvanceTo(context.get_time() + settle_s - 1.0)
+    tasks = pipeline.controller.Tasks(controller_context)
     plant = pipeline.station.plant
     plant_context = plant.GetMyContextFromRoot(context)
     poses_before = {

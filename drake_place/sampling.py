@@ -322,3 +322,28 @@ def SamplePlacements(
         n_sampled=len(configurations) * len(locations),
         n_penetrating=n_penetrating,
     )
+
+
+def LowerPoses(
+    object_cloud: Cloud,
+    X_WO: np.ndarray,
+    base_cloud: Cloud,
+    column_size_m: float = 0.005,
+    max_shift_m: float | None = None,
+) -> np.ndarray:
+    """The poses X_WO (n, 4, 4) of the object (points in its frame O) moved straight up or down
+    until the object first touches the base cloud's height map (columns of `column_size_m`), as
+    SamplePlacements lowers its candidates; a pose with no base under the object, or one that
+    would move more than `max_shift_m` (what holds it up was not seen), is kept."""
+    object_cloud.require_valid("object cloud")
+    base_cloud.require_valid("base cloud")
+    X_WO = np.array(X_WO, dtype=np.float64).reshape(-1, 4, 4)
+    height_map = _MakeHeightMap(base_cloud.xyz, column_size_m)
+    for X in X_WO:
+        p_WP = object_cloud.xyz @ X[:3, :3].T + X[:3, 3]
+        top = height_map.Lookup(p_WP[:, :2], height_map.top)
+        with np.errstate(invalid="ignore"):
+            dz = np.max(top - p_WP[:, 2])
+        if np.isfinite(dz) and (max_shift_m is None or abs(dz) <= max_shift_m):
+            X[2, 3] += dz
+    return X_WO

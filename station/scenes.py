@@ -55,6 +55,8 @@ class SceneSpec:
     # Where each pile goes on the first staging table ((x, y) in its frame, m), instead of
     # shelf-packing (for scenes whose objects must all be within a fixed arm's reach).
     pile_spots: tuple[tuple[float, float], ...] | None = None
+    # Most objects of one category in a pile at the start (1: none piled).
+    max_pile_height: int = 4
 
 
 def _yaw_matrix(yaw_deg: float) -> np.ndarray:
@@ -225,7 +227,7 @@ def build_scenario(spec: SceneSpec, library: Library) -> dict:
         staging.bbox_max[0] - staging.bbox_min[0] - 0.06,
         staging.bbox_max[1] - staging.bbox_min[1] - 0.06,
     )
-    piles = _piles(library, names)
+    piles = _piles(library, names, spec.max_pile_height)
     layout = _pack(library, piles, table_size)
     if spec.pile_spots is not None:
         if len(spec.pile_spots) != len(piles):
@@ -380,16 +382,22 @@ SCENES: tuple[SceneSpec, ...] = (
         "panda",
         (
             AreaPlacement("table", "flat_surface_table_1", xy=(0.35, 0.75)),
-            AreaPlacement("dish_rack", "dish_rack_spikes_1", "table::surface", (-0.25, -0.22), 0),
+            # The low rack in front, where the arm swings over it between the desk and the
+            # table; the tall stemware holder to the left, out of that swing, turned so that
+            # its slots open towards the arm's front (+x).
+            AreaPlacement("dish_rack", "dish_rack_spikes_1", "table::surface", (0.05, -0.3), 0),
             AreaPlacement(
-                "stemware_holder", "stemware_holder_rails_1", "table::surface", (0.22, -0.24), 0
+                "stemware_holder", "stemware_holder_rails_1", "table::surface", (-0.37, -0.2), 180
             ),
         ),
         ("plate_1", "plate_2", "martini_glass_1", "mug_1", "bowl_1"),
         staging=((0.35, -0.6, 0.0),),
         staging_asset="flat_surface_desk_1",
-        # Piles (glass, mug, plates, bowl) along the near edge of the desk, within reach.
-        pile_spots=((0.05, 0.16), (-0.3, 0.15), (0.28, 0.15), (-0.12, 0.12)),
+        # One object a spot (glass, mug, the larger plate, the smaller, bowl), within reach and
+        # 3 cm or more apart, none piled: the plates one behind the other at the desk's left,
+        # the glass where its stem grasps reach.
+        pile_spots=((-0.04, 0.18), (-0.22, 0.13), (-0.4, 0.2), (-0.4, -0.08), (0.17, 0.15)),
+        max_pile_height=1,
     ),
     SceneSpec(
         "starter_polar",

@@ -107,6 +107,9 @@ def test_demo_end_to_end_writes_recording_and_summary(tmp_path):
         # Stable means placed, still and supported by its planned base.
         assert o["stable"] == (o["status"] == "placed" and o["still"] and o["supported"])
         assert not o["preferred"] or o["status"] == "placed"
+        # Every object the arm put down stays where it was put (the CI check).
+        assert o["status"] != "placed" or o["stable"], o
+    assert any(o["status"] == "placed" for o in data["objects"])
     timings = data["timings"]
     for key in ("build_s", "perceive_score_plan_s", "program_s", "execute_wall_s", "total_s"):
         assert timings[key] >= 0

@@ -245,3 +245,48 @@ def test_perturbation_test_keeps_a_flat_box_stable():
     X[2, 3] = table.surface_height_m
     result = tester.Test(X, seed=1)
     assert result.stable, result.reason
+
+
+def test_perceived_features_keep_the_labels_and_describe_kinect_clouds(reference, tmp_path):
+    from drake_place.labeling.perceived_features import DerivePerceivedDataset
+
+    src, _ = reference
+    out = tmp_path / "perceived"
+    summary = DerivePerceivedDataset(src, out, progress=False)
+    exact = _arrays(src)
+    manifest, both = LoadDataset(out)
+    n = len(exact["label"])
+    assert summary["rows"] == len(both["label"]) > n
+    first, second = both["perceived"] == 0, both["perceived"] == 1
+    assert first.sum() == n and second.sum() > 0
+    np.testing.assert_array_equal(both["features"][first], exact["features"])
+    # The same placements and labels; other features; each pose only moved vertically.
+    rows = np.flatnonzero(np.isin(exact["pair_id"], np.unique(both["pair_id"][second])))
+    for key in ("label", "stable", "X_WO", "pair_id"):
+        np.testing.assert_array_equal(both[key][second], exact[key][rows])
+    assert not np.allclose(both["features"][second], exact["features"][rows])
+    moved = both["X_WO_perceived"][second] - exact["X_WO"][rows]
+    assert np.abs(moved[:, :, :3]).max() == 0 and np.abs(moved[:, :2, 3]).max() == 0
+    assert np.abs(moved[:, 2, 3]).max() <= 0.02  # Noise, not a different pose.
+    assert np.abs(moved[:, 2, 3]).max() > 0
+    # Resuming writes nothing new and gives the same dataset.
+    again = DerivePerceivedDataset(src, out, progress=False)
+    assert again["shards_written"] == 0
+    np.testing.assert_array_equal(_arrays(out)["features"], both["features"])
+
+
+def test_lowered_poses_touch_the_base_from_above():
+    from drake_place.cloud import Cloud
+    from drake_place.sampling import LowerPoses
+
+    rng = np.random.default_rng(0)
+    box = Cloud(rng.uniform(-0.05, 0.05, (400, 3)))
+    floor_xy = rng.uniform(-0.3, 0.3, (4000, 2))
+    floor = Cloud(np.column_stack([floor_xy, np.zeros(len(floor_xy))]))
+    X = np.tile(np.eye(4), (2, 1, 1))
+    X[:, 2, 3] = [0.3, -0.02]  # Above the floor, and sunk into it.
+    lowered = LowerPoses(box, X, floor)
+    np.testing.assert_allclose(lowered[:, 2, 3], -box.xyz[:, 2].min(), atol=1e-12)
+    far = np.eye(4)
+    far[:2, 3] = [5.0, 5.0]
+    np.testing.assert_array_equal(LowerPoses(box, far, floor)[0], far)  # Nothing below: kept.

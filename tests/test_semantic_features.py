@@ -115,6 +115,16 @@ def test_colour_histogram_of_a_pure_red_cloud():
     assert not ColourHistogram(Cloud(cloud.xyz)).any()  # No colours: zeros.
 
 
+def test_grey_points_count_the_same_whatever_their_hue():
+    """Two near-white clouds whose noise tints them bluish or reddish: one histogram."""
+    xyz = np.random.default_rng(0).normal(size=(40, 3))
+    bluish = ColourHistogram(Cloud(xyz, rgb=np.tile([170, 173, 180], (40, 1))))
+    reddish = ColourHistogram(Cloud(xyz, rgb=np.tile([180, 172, 171], (40, 1))))
+    np.testing.assert_allclose(bluish, reddish)
+    np.testing.assert_allclose(bluish[0:36:6], 1 / 6)  # Spread over the hues' grey bins.
+    assert bluish[:36].sum() == pytest.approx(1.0)
+
+
 def test_curvature_of_a_plane_is_zero_and_shape_of_a_known_cloud():
     rng = np.random.default_rng(0)
     plane = np.column_stack([rng.uniform(-1, 1, (500, 2)), np.zeros(500)])

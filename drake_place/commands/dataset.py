@@ -8,7 +8,10 @@ import json
 from pathlib import Path
 
 NAME = "dataset"
-HELP = "build a labelled placement dataset from a spec (resumable), or check a built one"
+HELP = (
+    "build a labelled placement dataset from a spec (resumable), check a built one, or add "
+    "features from simulated Kinect clouds to one (perceive-features)"
+)
 EXAMPLE = "drake-place dataset build tiny --out out/tiny --workers 2 --limit 40"
 
 
@@ -32,11 +35,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     build.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
     check = sub.add_parser("check", help="verify a finished dataset")
     check.add_argument("dir", type=Path)
+    check.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
+    perceive = sub.add_parser(
+        "perceive-features",
+        help="the same labelled placements plus their features from simulated Kinect clouds "
+        "(resumable)",
+    )
+    perceive.add_argument("dir", type=Path, help="a built stability dataset")
+    perceive.add_argument("--out", type=Path, required=True, help="the derived dataset's folder")
+    perceive.add_argument("--workers", type=int, default=1, help="local worker processes")
+    perceive.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import WriteJson
+    from drake_place.json_output import CheckWritable, WriteJson
     from drake_place.labeling.dataset_build import (
         BuildDataset,
         CheckDataset,
@@ -46,8 +59,22 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         if args.action == "check":
+            CheckWritable(args.json)
             summary = CheckDataset(args.dir)
             print(f"{args.dir}: complete; " + ", ".join(f"{k} {v}" for k, v in summary.items()))
+            if args.json:
+                WriteJson(args.json, summary)
+            return 0
+        if args.action == "perceive-features":
+            from drake_place.labeling.perceived_features import DerivePerceivedDataset
+
+            if args.workers < 1:
+                raise UserError(f"--workers {args.workers}: expected at least 1")
+            CheckWritable(args.json)
+            summary = DerivePerceivedDataset(args.dir, args.out, workers=args.workers)
+            print(json.dumps(summary))
+            if args.json:
+                WriteJson(args.json, summary)
             return 0
         spec = LoadDatasetSpec(args.spec)
         if args.seed is not None:

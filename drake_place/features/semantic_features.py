@@ -155,7 +155,9 @@ def RgbToHsv(rgb: np.ndarray) -> np.ndarray:
 
 def ColourHistogram(cloud: Cloud) -> np.ndarray:
     """6 x 6 hue-saturation histogram (36, row-major in hue) and 10-bin intensity histogram,
-    each summing to 1; zeros (46) without colours."""
+    each summing to 1; zeros (46) without colours. A grey point (saturation in the lowest bin)
+    has no meaningful hue: it counts 1/6 in each hue's lowest-saturation bin, so that a white
+    plate's histogram does not hinge on the noise in its near-zero saturation."""
     if cloud.rgb is None or not len(cloud):
         return np.zeros(46)
     hsv = RgbToHsv(cloud.rgb)
@@ -164,9 +166,10 @@ def ColourHistogram(cloud: Cloud) -> np.ndarray:
     intensity = cloud.rgb.astype(np.float64).mean(axis=1) / 255.0
     i = np.minimum((intensity * 10).astype(np.int64), 9)
     n = len(cloud)
-    return np.concatenate(
-        [np.bincount(h * 6 + s, minlength=36) / n, np.bincount(i, minlength=10) / n]
-    )
+    grey = s == 0
+    hue_saturation = np.bincount(h[~grey] * 6 + s[~grey], minlength=36).astype(np.float64)
+    hue_saturation[0::6] += grey.sum() / 6.0
+    return np.concatenate([hue_saturation / n, np.bincount(i, minlength=10) / n])
 
 
 def SurfaceVariation(xyz: np.ndarray, neighbours: int = 20) -> np.ndarray:

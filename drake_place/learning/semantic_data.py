@@ -49,7 +49,7 @@ from drake_place.features.semantic_features import (
 from drake_place.features.zernike import DEFAULT_ORDER, ZernikeDescriptor
 from drake_place.labeling.dataset_build import AtomicSavez
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # 2: grey points spread over the hues (ColourHistogram).
 # Signatures kept per cloud for its word histogram and for the vocabulary.
 MAX_SIGNATURES = 20000
 

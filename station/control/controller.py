@@ -184,7 +184,7 @@ class PickAndPlaceController(LeafSystem):
         scene = self.scene
         self.stats = IkStats()
         self._hand_kind = HandKind(scenario.robot.kind)
-        self._assets = _object_assets(scenario)
+        self._assets = ObjectAssets(scenario)
         for task in self._tasks:
             if task.object_name not in self._assets:
                 raise ValueError(f"task object '{task.object_name}' is not in the scenario")
@@ -257,6 +257,11 @@ class PickAndPlaceController(LeafSystem):
         """Whether every task is done and the robot has stopped (in this system's context)."""
         executive = self._executive(context)
         return executive.phase == "done" and context.get_time() >= executive.end_time()
+
+    def Tasks(self, context: Context) -> tuple:
+        """The tasks being carried out (in this system's context): those given at construction
+        or, once read, those of the `tasks` input port. The logs follow their order."""
+        return tuple(self._executive(context).tasks)
 
     # ---- Outputs. ----
 
@@ -843,7 +848,7 @@ class PickAndPlaceController(LeafSystem):
                 name,
                 "retreat",
                 settings.retreat_speed_m_per_s,
-                ignore=[name],
+                ignore=[name, *near],  # The open hand backs off what it was touching.
             )
         finally:
             scene.SetObjectPose(name, X_WO_start)
@@ -1025,7 +1030,7 @@ def _stiffness(plant, model) -> np.ndarray:
     return np.array([gains[k] for k in sorted(gains)])
 
 
-def _object_assets(scenario: Scenario) -> dict[str, ObjectAsset]:
+def ObjectAssets(scenario: Scenario) -> dict[str, ObjectAsset]:
     """The library asset of each object in the scenario, by instance name (matched by file)."""
     library = LoadLibrary()
     by_file = {asset.file: asset for asset in library.objects.values()}

@@ -72,6 +72,8 @@ class PlanningScene:
         robot_models = [self.arm, self.hand] + ([self.base] if self.base else [])
         if robot.base:  # POLAR's Kinect rides on the base: it is part of the robot.
             robot_models.append(plant.GetModelInstanceByName(robot.kinect))
+        # Model instance names of the robot's parts (arm, hand, base, POLAR's Kinect).
+        self.robot_model_names = frozenset(plant.GetModelInstanceName(m) for m in robot_models)
         robot_bodies = [b for m in robot_models for b in self._bodies(m)]
         self._robot_body_indices = {int(b.index()) for b in robot_bodies}
         self._robot_set = plant.CollectRegisteredGeometries(robot_bodies)

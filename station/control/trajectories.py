@@ -234,38 +234,116 @@ def PlanTransit(
 ) -> PiecewisePolynomial:
     """A collision-free move from q0 to q1: the straight joint-space line if it is clear, else
     via the gripper poses raised by each of `lifts_m` (m, in W) above both ends (the arm lifts,
-    crosses over and comes down), else via the arm's home configuration. Raises
+    crosses over and comes down), else via the arm's home configuration, else the same through
+    q1's gripper pose backed off BACK_OFF_M along its -z_G (coming in along the approach). A
+    start nearer the scene than `margin_m` first backs straight up (_Escape). Raises
     TrajectoryError."""
     q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+    escape = _Escape(scene, q0, limits, with_base, margin_m, params, stats)
+    if escape is not None:
+        q0 = escape.value(escape.end_time()).ravel()
     last: Collision | None = None
     fraction = None
-    candidates: list[list[np.ndarray]] = []
-    for lift in lifts_m:
-        if lift == 0.0:
-            candidates.append([q0, q1])
-            continue
-        try:
-            up0 = _raised(scene, q0, lift, with_base, params, stats)
-            up1 = _raised(scene, q1, lift, with_base, params, stats)
-        except UnreachableError:
-            continue
-        candidates.append([q0, up0, up1, q1])
     home = np.asarray(scene.robot.arm.home_rad, dtype=float)
     if with_base and scene.base is not None:
         home = np.concatenate([home, q0[len(home) :]])
-    candidates.append([q0, home, q1])
-    for waypoints in candidates:
+
+    def candidates():
+        # Lazily: each costs inverse kinematics, and the first clear one is taken.
+        for lift in lifts_m:
+            if lift == 0.0:
+                yield [q0, q1]
+                continue
+            try:
+                up0 = _raised(scene, q0, lift, with_base, params, stats)
+                up1 = _raised(scene, q1, lift, with_base, params, stats)
+            except UnreachableError:
+                continue
+            yield [q0, up0, up1, q1]
+        yield [q0, home, q1]
+        # Coming in along the end's own approach (a side grasp under a glass's bowl, a hand
+        # between neighbours): via the end pose backed off along -z_G.
+        try:
+            back1 = _backed(scene, q1, BACK_OFF_M, with_base, params, stats)
+        except UnreachableError:
+            return
+        for lift in lifts_m[1:]:
+            try:
+                up0 = _raised(scene, q0, lift, with_base, params, stats)
+                up_back = _raised(scene, back1, lift, with_base, params, stats)
+            except UnreachableError:
+                continue
+            yield [q0, up0, up_back, back1, q1]
+        yield [q0, home, back1, q1]
+
+    for waypoints in candidates():
         trajectory = Concatenate(
             [JointMove(a, b, limits) for a, b in zip(waypoints[:-1], waypoints[1:], strict=True)]
         )
         hit = FindCollision(scene, trajectory, with_base=with_base, margin_m=margin_m)
         if hit is None:
-            return trajectory
+            return trajectory if escape is None else Concatenate([escape, trajectory])
         last = hit[1]
         fraction = (hit[0] - trajectory.start_time()) / max(
             trajectory.end_time() - trajectory.start_time(), 1e-9
         )
     raise TrajectoryError(object_name, move, last, fraction=fraction)
+
+
+ESCAPE_M = 0.06  # How far the gripper backs straight up out of a start within the margin (m).
+
+
+def _Escape(
+    scene: PlanningScene,
+    q0: np.ndarray,
+    limits: MotionLimits,
+    with_base: bool,
+    margin_m: float,
+    params: IkParams,
+    stats: IkStats | None,
+) -> PiecewisePolynomial | None:
+    """When the robot starts nearer the scene than `margin_m` (a retreat that ended close to
+    what it released), a move raising the gripper ESCAPE_M straight up, clear of penetration;
+    None when the start is clear or no such move exists."""
+    q_saved = scene.positions()
+    try:
+        scene.SetRobotPositions(q0, with_base)
+        near = scene.ClosestPair(margin_m)
+    finally:
+        scene.SetPositions(q_saved)
+    if near is None:
+        return None
+    # What the hand touches at the start does not count on the way up (the hand may rest on
+    # what it has just let go); anything else does.
+    touched = [
+        body.split("::")[0]
+        for body in (near.body_A, near.body_B)
+        if body.split("::")[0] not in scene.robot_model_names
+    ]
+    try:
+        q_up = _raised(scene, q0, ESCAPE_M, with_base, params, stats)
+    except UnreachableError:
+        return None
+    move = JointMove(q0, q_up, limits)
+    with scene.Ignoring(touched):
+        if FindCollision(scene, move, with_base=with_base, margin_m=0.0) is not None:
+            return None
+    return move
+
+
+BACK_OFF_M = 0.08  # How far back along -z_G the last via point of a transit may stand (m).
+
+
+def _backed(
+    scene: PlanningScene,
+    q: np.ndarray,
+    back_m: float,
+    with_base: bool,
+    params: IkParams,
+    stats: IkStats | None,
+) -> np.ndarray:
+    """The robot positions with the gripper `back_m` behind its pose at q, along -z_G."""
+    return _displaced(scene, q, with_base, params, stats, back_m=back_m)
 
 
 def _raised(
@@ -276,9 +354,29 @@ def _raised(
     params: IkParams,
     stats: IkStats | None,
 ) -> np.ndarray:
+    """The robot positions with the gripper `lift_m` above its pose at q (world z)."""
+    return _displaced(scene, q, with_base, params, stats, up_m=lift_m)
+
+
+def _displaced(
+    scene: PlanningScene,
+    q: np.ndarray,
+    with_base: bool,
+    params: IkParams,
+    stats: IkStats | None,
+    *,
+    up_m: float = 0.0,
+    back_m: float = 0.0,
+) -> np.ndarray:
+    """IK (seeded from q, clear of the scene) for the gripper's pose at q raised `up_m` along
+    world z and backed `back_m` along its own -z_G."""
     q_saved = scene.positions()
     try:
-        X_WG = RigidTransform([0.0, 0.0, lift_m]) @ scene.X_WG(q, with_base)
+        X_WG = (
+            RigidTransform([0.0, 0.0, up_m])
+            @ scene.X_WG(q, with_base)
+            @ RigidTransform([0.0, 0.0, -back_m])
+        )
     finally:
         scene.SetPositions(q_saved)
     return SolveGripperPose(

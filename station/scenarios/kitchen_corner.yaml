@@ -14,12 +14,12 @@ directives:
 - add_weld:
     parent: table::surface
     child: dish_rack::base
-    X_PC: {translation: [-0.25, -0.22, 0.0]}
+    X_PC: {translation: [0.05, -0.3, 0.0]}
 - add_model: {name: stemware_holder, file: 'package://drake_place/models/areas/stemware_holder_rails_1.sdf'}
 - add_weld:
     parent: table::surface
     child: stemware_holder::base
-    X_PC: {translation: [0.22, -0.24, 0.0]}
+    X_PC: {translation: [-0.37, -0.2, 0.0], rotation: !Rpy {deg: [0.0, 0.0, 180.0]}}
 - add_model: {name: robot_pedestal, file: 'package://drake_place/models/furniture/pedestal.sdf'}
 - add_weld:
     parent: world
@@ -38,16 +38,16 @@ robot:
 objects:
 - name: martini_glass_1
   file: package://drake_place/models/objects/martini_glass_1.sdf
-  X_WO: {translation: [0.4, -0.44, 0.75224]}
+  X_WO: {translation: [0.31, -0.42, 0.75224]}
 - name: mug_1
   file: package://drake_place/models/objects/mug_1.sdf
-  X_WO: {translation: [0.05, -0.45, 0.75224]}
+  X_WO: {translation: [0.13, -0.47, 0.75224]}
 - name: plate_1
   file: package://drake_place/models/objects/plate_1.sdf
-  X_WO: {translation: [0.63, -0.45, 0.75224]}
+  X_WO: {translation: [-0.05, -0.4, 0.75224]}
 - name: plate_2
   file: package://drake_place/models/objects/plate_2.sdf
-  X_WO: {translation: [0.63, -0.45, 0.77756]}
+  X_WO: {translation: [-0.05, -0.68, 0.75224]}
 - name: bowl_1
   file: package://drake_place/models/objects/bowl_1.sdf
-  X_WO: {translation: [0.23, -0.48, 0.75224]}
+  X_WO: {translation: [0.52, -0.45, 0.75224]}

@@ -1,0 +1,137 @@
+"""Checking candidates before the program: reachability with the arm, stability in simulation,
+and the verifier's bookkeeping (which candidates it keeps)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw
+
+from drake_place.scoring.placement_verification import (
+    StationChecks,
+    VerificationConfig,
+    VerifyPlacements,
+)
+from optimization.placement_problem import (
+    DirectCandidate,
+    PlacementObject,
+    PlacementProblem,
+    PlacingArea,
+)
+from optimization.ranked_placements import RankedPlacements
+from station.control.place_reachability import Reach
+from station.scenario import LoadScenario
+
+TABLE_TOP_M = 0.741484  # flat_surface_table_1's surface height.
+# PANDA on its pedestal, the desk with the objects in front, the table behind (at x = 0.45).
+SCENE = """
+directives:
+- add_model: {name: ground, file: 'package://drake_place/models/furniture/ground.sdf'}
+- add_weld: {parent: world, child: 'ground::base'}
+- add_model: {name: robot_pedestal, file: 'package://drake_place/models/furniture/pedestal.sdf'}
+- add_weld: {parent: world, child: robot_pedestal::base}
+- add_model: {name: table, file: 'package://drake_place/models/areas/flat_surface_table_1.sdf'}
+- add_weld: {parent: world, child: table::base, X_PC: {translation: [0.45, 0.75, 0.0]}}
+- add_model: {name: staging, file: 'package://drake_place/models/areas/flat_surface_desk_1.sdf'}
+- add_weld: {parent: world, child: staging::base, X_PC: {translation: [0.35, -0.6, 0.0]}}
+area_kinds: {table: flat_surface, staging: flat_surface}
+robot: {kind: panda, X_WB: {translation: [0.0, 0.0, 0.75]}, add_camera: false}
+objects:
+- name: mug_1
+  file: 'package://drake_place/models/objects/mug_1.sdf'
+  X_WO: {translation: [0.15, -0.42, 0.7515]}
+- name: bowl_3
+  file: 'package://drake_place/models/objects/bowl_3.sdf'
+  X_WO: {translation: [0.4, -0.42, 0.7515]}
+"""
+
+
+def _pose(x: float, y: float, z: float, roll_deg: float = 0.0) -> np.ndarray:
+    return RigidTransform(RollPitchYaw(np.radians(roll_deg), 0.0, 0.0), [x, y, z]).GetAsMatrix4()
+
+
+@pytest.fixture(scope="module")
+def checks():
+    return StationChecks(LoadScenario(scenario_text=SCENE))
+
+
+def test_an_upside_down_bowl_cannot_be_put_down_by_a_hand_from_above(checks):
+    upright = _pose(0.05, 0.45, TABLE_TOP_M + 0.002)
+    flipped = _pose(0.05, 0.45, TABLE_TOP_M + 0.1, roll_deg=180.0)
+    assert checks.ReachableDirection("bowl_3", upright).reachable
+    verdict = checks.ReachableDirection("bowl_3", flipped)
+    assert not verdict.reachable and "below" in verdict.reason
+    # A mug has grasps from the side: upside down, only those remain.
+    assert checks.ReachableDirection("mug_1", flipped).grasp.startswith("body_p90")
+
+
+def test_reachability_solves_the_whole_pick_and_place(checks):
+    near = checks.Reachable("mug_1", _pose(0.05, 0.45, TABLE_TOP_M + 0.002), "table")
+    assert near.reachable and near.grasp
+    far = checks.Reachable("mug_1", _pose(0.45, 1.3, TABLE_TOP_M + 0.002), "table")
+    assert not far.reachable and far.reason
+
+
+def test_stability_is_simulated_in_the_static_scene(checks):
+    on_table = checks.Stable("mug_1", _pose(0.3, 0.6, TABLE_TOP_M + 0.001))
+    assert on_table.stable
+    # Half over the table's edge (x = 0.45 + 0.4 m): it tips or falls.
+    off_edge = checks.Stable("bowl_3", _pose(0.45 + 0.4 + 0.02, 0.6, TABLE_TOP_M + 0.001))
+    on_side = checks.Stable("mug_1", _pose(0.3, 0.6, TABLE_TOP_M + 0.05, roll_deg=60.0))
+    assert not off_edge.stable or not on_side.stable
+    assert not on_side.stable
+
+
+class _ScriptedChecks:
+    """Checks with known answers: unreachable and unstable candidates by row."""
+
+    def __init__(self, poses, unreachable=(), unstable=(), from_below=()):
+        self._x = [float(p[0, 3]) for p in poses]  # Candidate k is at x = 0.1 k.
+        self.unreachable, self.unstable, self.from_below = (
+            set(unreachable),
+            set(unstable),
+            set(from_below),
+        )
+        self.calls = []
+
+    def _k(self, X):
+        return int(np.argmin(np.abs(np.subtract(self._x, np.asarray(X)[0, 3]))))
+
+    def ReachableDirection(self, name, X):
+        return Reach(self._k(X) not in self.from_below)
+
+    def Reachable(self, name, X, area):
+        self.calls.append(("reach", self._k(X)))
+        return Reach(self._k(X) not in self.unreachable | self.from_below, reason="scripted")
+
+    def Stable(self, name, X):
+        self.calls.append(("stable", self._k(X)))
+
+        class R:
+            stable = self._k(X) not in self.unstable
+            reason = "scripted"
+
+        return R()
+
+
+def test_verification_keeps_the_best_candidates_that_pass_each_check():
+    n = 8
+    problem = PlacementProblem.FromRecords(
+        [PlacementObject("a")],
+        [PlacingArea("table", locations_xy_m=tuple((0.1 * k, 0.0) for k in range(n)))],
+        [DirectCandidate("a", 0, "table", k, stability=-0.1 * k) for k in range(n)],
+    )
+    poses = np.stack([_pose(0.1 * k + 0.05, 0.0, 0.0) for k in range(n)])
+    ranked = RankedPlacements(problem, poses)
+    # Best first: 0 from below (never simulated or solved), 1 unreachable, 2 unstable, 3 and 4 pass.
+    checks = _ScriptedChecks(poses, unreachable={1}, unstable={2}, from_below={0})
+    verified, report = VerifyPlacements(ranked, checks, VerificationConfig(keep=2, max_checks=6))
+    np.testing.assert_allclose(verified.X_WO_direct, poses[[3, 4]])
+    assert list(verified.problem.direct.location) == [3, 4]
+    assert ("reach", 0) not in checks.calls and ("stable", 1) not in checks.calls
+    assert report.kept_direct == 2
+    assert [v.candidate for v in report.verdicts] == [1, 2, 3, 4]
+    # At most max_checks are checked: with only 2 allowed, nothing passes.
+    checks = _ScriptedChecks(poses, unreachable={1}, unstable={2}, from_below={0})
+    verified, _ = VerifyPlacements(ranked, checks, VerificationConfig(keep=2, max_checks=2))
+    assert len(verified.problem.direct) == 0
