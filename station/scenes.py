@@ -382,12 +382,9 @@ SCENES: tuple[SceneSpec, ...] = (
         "panda",
         (
             AreaPlacement("table", "flat_surface_table_1", xy=(0.35, 0.75)),
-            # The low rack in front, where the arm swings over it between the desk and the
-            # table; the tall stemware holder to the left, out of that swing, turned so that
-            # its slots open towards the arm's front (+x).
-            AreaPlacement("dish_rack", "dish_rack_spikes_1", "table::surface", (0.05, -0.3), 0),
+            AreaPlacement("dish_rack", "dish_rack_spikes_1", "table::surface", (-0.25, -0.22), 0),
             AreaPlacement(
-                "stemware_holder", "stemware_holder_rails_1", "table::surface", (-0.37, -0.2), 180
+                "stemware_holder", "stemware_holder_rails_1", "table::surface", (0.22, -0.24), 0
             ),
         ),
         ("plate_1", "plate_2", "martini_glass_1", "mug_1", "bowl_1"),

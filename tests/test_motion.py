@@ -425,12 +425,6 @@ def RackPlacements(library, rack_xy) -> tuple[Placement, ...]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="with the rack at (0.40, 0.45) the grasp ranked first for standing the plate in it "
-    "slips in the pivot (rim grasps other than the one that held at the rack's former place "
-    "(0.10, 0.53) drop the plate, as do those chosen for putting it flat on the table)",
-    strict=False,
-)
 def test_panda_carries_a_plate_to_the_dish_rack_without_dropping_it(library):
     """kitchen_corner (plate_2, stacked on plate_1, left out): the rim pinch holds through the
     pivot, the lift and the transit (rubber pads, combined mu 1.5); the plate is let go at the
@@ -438,7 +432,7 @@ def test_panda_carries_a_plate_to_the_dish_rack_without_dropping_it(library):
     from station.control.placement_outcome import ExecutePlacements
 
     scenario = LoadScenario(name="kitchen_corner", scenario_text=PLATE_ON_DESK)
-    task = PickAndPlaceTask("plate_1", RackPlacements(library, (0.40, 0.45)))
+    task = PickAndPlaceTask("plate_1", RackPlacements(library, (0.10, 0.53)))
     (record,) = ExecutePlacements(scenario, [task])
     assert record.status == "placed", (record.status, record.ik_failures[-3:])
     assert record.final_X_WO[2][3] > TABLE_TOP_M + 0.05  # In or on the rack, not on the desk.
@@ -455,7 +449,7 @@ def test_panda_stands_a_plate_in_the_dish_rack_of_the_kitchen_corner(library):
     from station.control.placement_outcome import ExecutePlacements
 
     scenario = LoadScenario(name="kitchen_corner", scenario_text=PLATE_ON_DESK)
-    task = PickAndPlaceTask("plate_1", RackPlacements(library, (0.40, 0.45)))
+    task = PickAndPlaceTask("plate_1", RackPlacements(library, (0.10, 0.53)))
     (record,) = ExecutePlacements(scenario, [task])
     _check_record(record, max_error_m=0.02, max_error_deg=15.0)
     assert record.preferred
@@ -491,12 +485,11 @@ def test_panda_stands_a_plate_in_the_dish_rack(library):
     assert record.preferred
 
 
-# kitchen_corner's stemware holder (stemware_holder_rails_1 on the table at (-0.02, 0.55), turned
-# by 180 degrees): two slots along x at y 0.55 -/+ 0.06, open at the end x = -0.02 + 0.337177 / 2
-# (towards the arm), the rails' top 0.345966 m above the table; slot gap 12.2 mm for a stem of
-# 8 mm.
-HOLDER_SLOT_Y = 0.49
-HOLDER_OPEN_X = -0.02 + 0.337177 / 2
+# kitchen_corner's stemware holder (stemware_holder_rails_1 on the table at (0.57, 0.51)): two
+# slots along x at y 0.51 -/+ 0.06, open at the front end x = 0.57 - 0.337177 / 2, the rails' top
+# 0.345966 m above the table; slot gap 12.2 mm for a stem of 8 mm.
+HOLDER_SLOT_Y = 0.45
+HOLDER_OPEN_X = 0.57 - 0.337177 / 2
 HOLDER_RAILS_TOP_M = TABLE_TOP_M + 0.345966
 GLASS_ON_DESK = (
     "{robot: {add_camera: false}, objects: [{name: martini_glass_1, "
@@ -510,7 +503,7 @@ def HangingInSlot(yaw_deg: float, in_m: float = 0.05) -> RigidTransform:
     foot (4 mm thick; O at its underside, now on top) 2 mm above the rails."""
     return RigidTransform(
         RollPitchYaw(np.pi, 0, np.deg2rad(yaw_deg)),
-        [HOLDER_OPEN_X - in_m, HOLDER_SLOT_Y, HOLDER_RAILS_TOP_M + 0.004 + 0.002],
+        [HOLDER_OPEN_X + in_m, HOLDER_SLOT_Y, HOLDER_RAILS_TOP_M + 0.004 + 0.002],
     )
 
 
@@ -519,16 +512,16 @@ def HangingInSlot(yaw_deg: float, in_m: float = 0.05) -> RigidTransform:
 def test_panda_hangs_a_martini_glass_in_the_stemware_holder(auto):
     """kitchen_corner (the glass moved on the desk to within the stem grasps' reach: at its
     scene pose, 0.87 m from the arm and beside the mug, no stem grasp is reachable): PANDA
-    carries the glass upside down to the holder's open end, slides it in along the slot (-x),
+    carries the glass upside down to the holder's open end, slides it in along the slot (+x),
     stem between the rails, foot above them, bowl below, lets go and backs out. With
-    `auto_approach` the straight-down descent fails (the rails) and -x is found."""
+    `auto_approach` the straight-down descent fails (the rails) and +x is found."""
     from station.control.placement_outcome import ExecutePlacements
 
     scenario = LoadScenario(name="kitchen_corner", scenario_text=GLASS_ON_DESK)
-    approach = {"auto_approach": True} if auto else {"approach_W": (-1.0, 0.0, 0.0)}
+    approach = {"auto_approach": True} if auto else {"approach_W": (1.0, 0.0, 0.0)}
     placements = tuple(
         Placement(HangingInSlot(yaw), "stemware_holder", **approach)
-        for yaw in (45, 0, 90, 315, 135)
+        for yaw in (225, 180, 270, 135, 315)
     )
     (record,) = ExecutePlacements(scenario, [PickAndPlaceTask("martini_glass_1", placements)])
     # The glass is round about its axis: its yaw does not matter.

@@ -14,12 +14,12 @@ directives:
 - add_weld:
     parent: table::surface
     child: dish_rack::base
-    X_PC: {translation: [0.05, -0.3, 0.0]}
+    X_PC: {translation: [-0.25, -0.22, 0.0]}
 - add_model: {name: stemware_holder, file: 'package://drake_place/models/areas/stemware_holder_rails_1.sdf'}
 - add_weld:
     parent: table::surface
     child: stemware_holder::base
-    X_PC: {translation: [-0.37, -0.2, 0.0], rotation: !Rpy {deg: [0.0, 0.0, 180.0]}}
+    X_PC: {translation: [0.22, -0.24, 0.0]}
 - add_model: {name: robot_pedestal, file: 'package://drake_place/models/furniture/pedestal.sdf'}
 - add_weld:
     parent: world
