@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
+from test_motion import TABLE_TOP_M, PandaScene
 
 from drake_place.scoring.placement_verification import (
     StationChecks,
@@ -22,29 +23,6 @@ from optimization.ranked_placements import RankedPlacements
 from station.control.place_reachability import Reach
 from station.scenario import LoadScenario
 
-TABLE_TOP_M = 0.741484  # flat_surface_table_1's surface height.
-# PANDA on its pedestal, the desk with the objects in front, the table behind (at x = 0.45).
-SCENE = """
-directives:
-- add_model: {name: ground, file: 'package://drake_place/models/furniture/ground.sdf'}
-- add_weld: {parent: world, child: 'ground::base'}
-- add_model: {name: robot_pedestal, file: 'package://drake_place/models/furniture/pedestal.sdf'}
-- add_weld: {parent: world, child: robot_pedestal::base}
-- add_model: {name: table, file: 'package://drake_place/models/areas/flat_surface_table_1.sdf'}
-- add_weld: {parent: world, child: table::base, X_PC: {translation: [0.45, 0.75, 0.0]}}
-- add_model: {name: staging, file: 'package://drake_place/models/areas/flat_surface_desk_1.sdf'}
-- add_weld: {parent: world, child: staging::base, X_PC: {translation: [0.35, -0.6, 0.0]}}
-area_kinds: {table: flat_surface, staging: flat_surface}
-robot: {kind: panda, X_WB: {translation: [0.0, 0.0, 0.75]}, add_camera: false}
-objects:
-- name: mug_1
-  file: 'package://drake_place/models/objects/mug_1.sdf'
-  X_WO: {translation: [0.15, -0.42, 0.7515]}
-- name: bowl_3
-  file: 'package://drake_place/models/objects/bowl_3.sdf'
-  X_WO: {translation: [0.4, -0.42, 0.7515]}
-"""
-
 
 def _pose(x: float, y: float, z: float, roll_deg: float = 0.0) -> np.ndarray:
     return RigidTransform(RollPitchYaw(np.radians(roll_deg), 0.0, 0.0), [x, y, z]).GetAsMatrix4()
@@ -52,7 +30,7 @@ def _pose(x: float, y: float, z: float, roll_deg: float = 0.0) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def checks():
-    return StationChecks(LoadScenario(scenario_text=SCENE))
+    return StationChecks(LoadScenario(scenario_text=PandaScene(["mug_1", "bowl_3"])))
 
 
 def test_an_upside_down_bowl_cannot_be_put_down_by_a_hand_from_above(checks):
@@ -73,12 +51,13 @@ def test_reachability_solves_the_whole_pick_and_place(checks):
 
 
 def test_stability_is_simulated_in_the_static_scene(checks):
-    on_table = checks.Stable("mug_1", _pose(0.3, 0.6, TABLE_TOP_M + 0.001))
+    on_table = checks.Stable("mug_1", _pose(0.05, 0.45, TABLE_TOP_M + 0.001))
     assert on_table.stable
-    # Half over the table's edge (x = 0.45 + 0.4 m): it tips or falls.
-    off_edge = checks.Stable("bowl_3", _pose(0.45 + 0.4 + 0.02, 0.6, TABLE_TOP_M + 0.001))
-    on_side = checks.Stable("mug_1", _pose(0.3, 0.6, TABLE_TOP_M + 0.05, roll_deg=60.0))
-    assert not off_edge.stable or not on_side.stable
+    # Centred 2 cm beyond the table's edge (x = 0.45 + 0.600592 m): it falls.
+    off_edge = checks.Stable("bowl_3", _pose(0.45 + 0.600592 + 0.02, 0.6, TABLE_TOP_M + 0.001))
+    assert not off_edge.stable
+    # Tipped 60 degrees onto its side, it does not stay so.
+    on_side = checks.Stable("mug_1", _pose(0.05, 0.45, TABLE_TOP_M + 0.05, roll_deg=60.0))
     assert not on_side.stable
 
 

@@ -83,7 +83,6 @@ class StationChecks:
         from station.control.controller import ObjectAssets
         from station.control.place_reachability import ReachabilityChecker
 
-        self._scenario = scenario
         self._assets = ObjectAssets(scenario)
         self.reach = ReachabilityChecker(scenario, self._assets, seed=seed)
         self._static = _StaticModels(self.reach.scene, scenario)
@@ -121,7 +120,7 @@ def _StaticModels(scene, scenario) -> list:
             continue
         name = directive.add_model.name
         instance = plant.GetModelInstanceByName(name)
-        (body,) = [plant.get_body(i) for i in plant.GetBodyIndices(instance)][:1]
+        body = plant.get_body(plant.GetBodyIndices(instance)[0])  # Its root (welded) body.
         X_WB = body.EvalPoseInWorld(context).GetAsMatrix4()
         url = directive.add_model.file
         models.append(WeldedModel(url if "://" in url else f"file://{url}", X_WB, body.name()))

@@ -439,7 +439,7 @@ class PickAndPlaceController(LeafSystem):
                 grasps,
                 X_WO_start,
                 placement.X_WO,
-                self._shoulder(),
+                self.scene.p_WShoulder(),
                 (self._assets[name].bbox_min, self._assets[name].bbox_max),
             )
             if not ranked:
@@ -916,12 +916,6 @@ class PickAndPlaceController(LeafSystem):
             if all(np.linalg.norm(np.subtract(a, b)) > 1e-6 for b in approaches):
                 approaches.append(a)
         return approaches
-
-    def _shoulder(self) -> np.ndarray:
-        """Where the arm's shoulder is (m, in W), for ranking grasps."""
-        plant = self.scene.plant
-        frame = plant.GetFrameByName("link1", self.scene.arm)
-        return frame.CalcPoseInWorld(self.scene.plant_context).translation()
 
     def _line(
         self,

@@ -69,22 +69,18 @@ class ReachabilityChecker:
         self._z_OG: dict[str, np.ndarray] = {}
         self.checks = 0
 
-    def _shoulder(self) -> np.ndarray:
-        plant = self.scene.plant
-        frame = plant.GetFrameByName("link1", self.scene.arm)
-        return frame.CalcPoseInWorld(self.scene.plant_context).translation()
-
-    def _Grasps(self, object_name: str, X_goal: RigidTransform):
-        """The object's grasps in the controller's order, and those not from below at X_goal."""
+    def _Grasps(self, object_name: str, X_goal: RigidTransform) -> list:
+        """The object's grasps not from below at X_goal, in the controller's order."""
         asset = self._assets[object_name]
+        above = {g.name for g in self._FromAbove(object_name, X_goal.GetAsMatrix4())}
         grasps = RankGrasps(
             self._Candidates(object_name),
             self.scene.X_WO(object_name),
             X_goal,
-            self._shoulder(),
+            self.scene.p_WShoulder(),
             (asset.bbox_min, asset.bbox_max),
         )
-        return grasps, [g for g in grasps if self._FromAbove(g, X_goal)]
+        return [g for g in grasps if g.name in above]
 
     def _Candidates(self, object_name: str) -> list:
         if object_name not in self._grasps:
@@ -96,22 +92,22 @@ class ReachabilityChecker:
             ).reshape(-1, 3)
         return self._grasps[object_name]
 
-    def _FromAbove(self, grasp, X_goal: RigidTransform) -> bool:
-        R_WG = X_goal.rotation().matrix() @ grasp.X_GO_held().inverse().rotation().matrix()
-        return bool(R_WG[2, 2] <= self._max_up)
+    def _FromAbove(self, object_name: str, X_WO_goal: np.ndarray) -> list:
+        """The object's grasps (candidate order) whose hand does not point up at X_WO_goal."""
+        grasps = self._Candidates(object_name)
+        z_W = self._z_OG[object_name] @ np.asarray(X_WO_goal, dtype=float)[2, :3]
+        return [grasps[k] for k in np.flatnonzero(z_W <= self._max_up)]
 
     def CheckDirection(self, object_name: str, X_WO_goal: np.ndarray) -> Reach:
         """Only whether some grasp does not come at X_WO_goal from below (no IK)."""
         if object_name not in self._assets:
             return Reach(False, reason=f"'{object_name}' is not a library object: no grasps")
-        grasps = self._Candidates(object_name)
-        if not grasps:
+        if not self._Candidates(object_name):
             return Reach(False, reason="no grasp of this object for this hand")
-        z_W = self._z_OG[object_name] @ np.asarray(X_WO_goal, dtype=float)[2, :3]
-        above = np.flatnonzero(z_W <= self._max_up)
-        if len(above) == 0:
+        above = self._FromAbove(object_name, X_WO_goal)
+        if not above:
             return Reach(False, reason="every grasp would come at the place from below")
-        return Reach(True, grasp=grasps[above[0]].name)
+        return Reach(True, grasp=above[0].name)
 
     def Check(self, object_name: str, X_WO_goal: np.ndarray, base: str = "") -> Reach:
         """Whether `object_name` can be picked from its start pose and put at X_WO_goal (4x4,
@@ -123,7 +119,7 @@ class ReachabilityChecker:
             return direction
         X_goal = RigidTransform(np.asarray(X_WO_goal, dtype=float))
         X_start = self.scene.X_WO(object_name)
-        _, from_above = self._Grasps(object_name, X_goal)
+        from_above = self._Grasps(object_name, X_goal)
         reason = ""
         with self._Alone(object_name):
             for grasp in from_above[: self._max_grasps]:

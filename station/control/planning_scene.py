@@ -180,6 +180,11 @@ class PlanningScene:
         """Pose of object `name`'s body frame O in the world."""
         return self.object_body(name).EvalPoseInWorld(self.plant_context)
 
+    def p_WShoulder(self) -> np.ndarray:
+        """Where the arm's shoulder (its link1 frame) is now (m, in W), for ranking grasps."""
+        frame = self.plant.GetFrameByName("link1", self.arm)
+        return frame.CalcPoseInWorld(self.plant_context).translation()
+
     def X_WG(self, q_robot: np.ndarray | None = None, with_base: bool = False) -> RigidTransform:
         """Pose of the gripper frame G in the world (at q_robot, when given)."""
         if q_robot is not None:
