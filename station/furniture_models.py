@@ -42,11 +42,41 @@ def ground_sdf(name: str, size: float) -> str:
     return sdf.model(name, _static_link("base", parts), f"Ground, {size} m square.")
 
 
+def plate_stand_sdf(name: str, slots: int = 2, gap: float = 0.034, length: float = 0.16) -> str:
+    """A counter-top plate stand: a base board with `slots` gaps `gap` wide between low ridges
+    (8 mm thick, 40 mm tall) running along y; a plate stands in a gap on its edge, its faces
+    towards +-x, leaning on a ridge (furniture, not a placing area). Frame `base` at the board's
+    underside centre; the gaps are centred on x = (k - (slots - 1) / 2) * (gap + 0.008)."""
+    board_t, ridge_t, ridge_h = 0.012, 0.008, 0.04
+    pitch = gap + ridge_t
+    width = slots * pitch + ridge_t
+    colour = (0.55, 0.42, 0.3, 1.0)
+    parts = [
+        ("board", sdf.translation([0, 0, board_t / 2]), sdf.box((width, length, board_t)), colour)
+    ]
+    for k in range(slots + 1):
+        x = (k - slots / 2) * pitch
+        parts.append(
+            (
+                f"ridge{k}",
+                sdf.translation([x, 0, board_t + ridge_h / 2]),
+                sdf.box((ridge_t, length, ridge_h)),
+                colour,
+            )
+        )
+    body = _static_link("base", parts)
+    body += sdf.frame("surface", "base", sdf.translation([0, 0, board_t]))
+    return sdf.model(
+        name, body, f"Plate stand, {slots} slots {gap} m wide (furniture, not a placing area)."
+    )
+
+
 def generated_models() -> dict[str, str]:
     """Returns {path relative to station/models: SDFormat text} of the furniture."""
     return {
         "furniture/pedestal.sdf": pedestal_sdf("pedestal", (0.35, 0.35, 0.75)),
         "furniture/ground.sdf": ground_sdf("ground", 12.0),
+        "furniture/plate_stand.sdf": plate_stand_sdf("plate_stand", slots=3),
     }
 
 

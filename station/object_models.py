@@ -162,14 +162,23 @@ def _on_ground(parts: list[gp.Part]) -> list[gp.Part]:
 # Drake combines 2 mu1 mu2 / (mu1 + mu2) = 1.5. A parallel pinch of the rim (sloped 54 degrees from
 # the squeeze) holds only above tan(54 deg) = 1.38: with the default 0.6 it squeezed out.
 PLATE_MU = 1.0
+# A plate's rim: PLATE_RIM_PANELS flat panels PLATE_RIM_WALL_M thick, sloping up from the disc's
+# edge (radius PLATE_RIM_INNER_FRACTION r, z 0) to the plate's radius r at its full depth (outer
+# surface); the parallel gripper pinches one panel (station/control/grasps.py).
+PLATE_RIM_INNER_FRACTION = 0.75
+PLATE_RIM_WALL_M = 0.005
+PLATE_RIM_PANELS = 16
 
 
 def plate(name: str, rng: np.random.Generator) -> ObjectModel:
     r = rng.uniform(0.08, 0.14)
     t = rng.uniform(0.005, 0.008)
     rim_h = rng.uniform(0.008, 0.018)
-    parts = [gp.cylinder("disc", [0, 0, t / 2], r * 0.75, t)]
-    parts += gp.frustum_wall("rim", r * 0.75, r, 0.0, t + rim_h, 0.005, segments=16)
+    inner = PLATE_RIM_INNER_FRACTION * r
+    parts = [gp.cylinder("disc", [0, 0, t / 2], inner, t)]
+    parts += gp.frustum_wall(
+        "rim", inner, r, 0.0, t + rim_h, PLATE_RIM_WALL_M, segments=PLATE_RIM_PANELS
+    )
     preferred = {"dish_rack": lying(Z), "*": upright(Z)}  # Vertical in racks, flat elsewhere.
     return _assemble(
         name,

@@ -202,7 +202,7 @@ _PAD_SPHERE_PROXIMITY = _PAD_PROXIMITY  # The pad spheres: the same rubber.
 
 
 def _pad_contact_spheres(name: str, sign: float, finger_size, z_palm: float) -> str:
-    """Collision-only spheres (radius 1 mm) in a 2 x 3 grid just inside a finger's pad face
+    """Collision-only spheres (radius 1 mm) in a 2 x 4 grid just inside a finger's pad face
     (the face towards the other finger, at y = 0 in the finger's frame).
 
     Under point contact a box pad pressing on a box or a cylinder reports a single contact
@@ -214,7 +214,7 @@ def _pad_contact_spheres(name: str, sign: float, finger_size, z_palm: float) -> 
     text = ""
     k = 0
     for x in (-0.4 * finger_size[0], 0.4 * finger_size[0]):
-        for z in np.linspace(0.15, 0.85, 3) * finger_size[2]:
+        for z in np.linspace(0.1, 0.9, 4) * finger_size[2]:
             centre = [x, sign * radius, z_palm + z]
             text += (
                 f'<collision name="{name}_pad{k}">{sdf.pose(sdf.translation(centre))}'

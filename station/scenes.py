@@ -41,6 +41,27 @@ class AreaPlacement:
 
 
 @dataclass(frozen=True)
+class PlateStand:
+    """A plate stand (station/furniture_models.plate_stand_sdf, slots along x, PLATE_STAND_PITCH
+    apart) welded as instance `name` at `xy` (m) on `parent`'s frame (e.g. 'table::surface', at
+    `surface_height` (m) above the world's ground), holding `plates` standing on their edges,
+    one plate every other slot (from slot 0), each plate's concave face towards +x."""
+
+    name: str
+    parent: str
+    xy: tuple[float, float]
+    parent_xy_W: tuple[float, float]  # Where the parent frame is in W (x, y).
+    surface_height: float
+    plates: tuple[str, ...]
+
+
+PLATE_STAND_FILE = "package://drake_place/models/furniture/plate_stand.sdf"
+PLATE_STAND_SLOTS = 3
+PLATE_STAND_PITCH = 0.042  # Gap 0.034 m plus a 0.008 m ridge (furniture_models).
+PLATE_STAND_BOARD = 0.012
+
+
+@dataclass(frozen=True)
 class SceneSpec:
     name: str
     comment: str
@@ -57,6 +78,8 @@ class SceneSpec:
     pile_spots: tuple[tuple[float, float], ...] | None = None
     # Most objects of one category in a pile at the start (1: none piled).
     max_pile_height: int = 4
+    # Plates that start standing in a plate stand instead of on the staging table.
+    plate_stand: PlateStand | None = None
 
 
 def _yaw_matrix(yaw_deg: float) -> np.ndarray:
@@ -222,6 +245,9 @@ def build_scenario(spec: SceneSpec, library: Library) -> dict:
         robot["X_WB"] = _pose([*spec.robot_xy, 0.0])
     # Objects: piles packed on the staging tables.
     names = _draw_objects(library, spec)
+    if spec.plate_stand is not None:
+        directives += _plate_stand_directives(spec.plate_stand)
+        names = [n for n in names if n not in spec.plate_stand.plates]
     staging = library.areas[spec.staging_asset]
     table_size = (
         staging.bbox_max[0] - staging.bbox_min[0] - 0.06,
@@ -271,6 +297,8 @@ def build_scenario(spec: SceneSpec, library: Library) -> dict:
                     }
                 )
                 z += hi[2] - lo[2] + 0.002
+    if spec.plate_stand is not None:
+        objects += _stand_plates(spec.plate_stand, library)
     _check_layout(spec, library)
     return {
         "random_seed": spec.seed,
@@ -280,6 +308,42 @@ def build_scenario(spec: SceneSpec, library: Library) -> dict:
         "robot": robot,
         "objects": objects,
     }
+
+
+def _plate_stand_directives(stand: PlateStand) -> list[dict]:
+    return [
+        {"add_model": {"name": stand.name, "file": PLATE_STAND_FILE}},
+        {
+            "add_weld": {
+                "parent": stand.parent,
+                "child": f"{stand.name}::base",
+                "X_PC": _pose([stand.xy[0], stand.xy[1], 0.0]),
+            }
+        },
+    ]
+
+
+def _stand_plates(stand: PlateStand, library: Library) -> list[dict]:
+    """The plates standing in the stand's every other slot, on the rim edge, leaning back on a
+    ridge once simulated (they start upright, 3 mm up)."""
+    if 2 * len(stand.plates) - 1 > PLATE_STAND_SLOTS:
+        raise ValueError(f"plate stand {stand.name}: {len(stand.plates)} plates, 2 at most")
+    objects = []
+    for k, name in enumerate(stand.plates):
+        asset = library.objects[name]
+        radius, depth = asset.bbox_max[0], asset.bbox_max[2]
+        slot_x = (2 * k - (PLATE_STAND_SLOTS - 1) / 2) * PLATE_STAND_PITCH
+        x = stand.parent_xy_W[0] + stand.xy[0] + slot_x - depth / 2
+        y = stand.parent_xy_W[1] + stand.xy[1]
+        z = stand.surface_height + PLATE_STAND_BOARD + radius + 0.003
+        objects.append(
+            {
+                "name": name,
+                "file": asset.file,
+                "X_WO": _pose([x, y, z], (0.0, 90.0, 0.0)),
+            }
+        )
+    return objects
 
 
 def _footprint(
@@ -382,7 +446,7 @@ SCENES: tuple[SceneSpec, ...] = (
         "panda",
         (
             AreaPlacement("table", "flat_surface_table_1", xy=(0.35, 0.75)),
-            AreaPlacement("dish_rack", "dish_rack_spikes_1", "table::surface", (-0.25, -0.22), 0),
+            AreaPlacement("dish_rack", "dish_rack_spikes_1", "table::surface", (-0.2, -0.22), 0),
             AreaPlacement(
                 "stemware_holder", "stemware_holder_rails_1", "table::surface", (0.22, -0.24), 0
             ),
@@ -390,11 +454,21 @@ SCENES: tuple[SceneSpec, ...] = (
         ("plate_1", "plate_2", "martini_glass_1", "mug_1", "bowl_1"),
         staging=((0.35, -0.6, 0.0),),
         staging_asset="flat_surface_desk_1",
-        # One object a spot (glass, mug, the larger plate, the smaller, bowl), within reach and
-        # 3 cm or more apart, none piled: the plates one behind the other at the desk's left,
-        # the glass where its stem grasps reach.
-        pile_spots=((-0.04, 0.18), (-0.22, 0.13), (-0.4, 0.2), (-0.4, -0.08), (0.17, 0.15)),
+        # One object a spot (glass, mug, bowl), within reach and 3 cm or more apart, the glass
+        # where its stem grasps reach.
+        pile_spots=((-0.04, 0.18), (-0.22, 0.13), (0.17, 0.15)),
         max_pile_height=1,
+        # The plates stand in a plate stand at the table's left end, beside the rack: a plate
+        # lying flat cannot be lifted by its rim with a parallel gripper (the pinch is a hinge),
+        # one standing on its edge is held at the top of its rim and hangs straight below.
+        plate_stand=PlateStand(
+            "plate_stand",
+            "table::surface",
+            (-0.528, -0.3),
+            (0.35, 0.75),
+            0.741484,
+            ("plate_1", "plate_2"),
+        ),
     ),
     SceneSpec(
         "starter_polar",

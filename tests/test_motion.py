@@ -11,6 +11,8 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from station.control.controller import PickAndPlaceController, _Executive
 from station.control.grasps import (
     PARALLEL,
+    PARALLEL_PAD_LENGTH_M,
+    PARALLEL_TIP_BEYOND_G_M,
     THREE_FINGER,
     GraspCandidates,
     PivotedPose,
@@ -141,9 +143,8 @@ def test_hand_closing_is_force_controlled_through_its_set_point(library):
 
 
 def test_plate_pivot_rolls_on_its_far_edge(library):
-    grasp = GraspCandidates(library.objects["plate_1"], PARALLEL)[0]
+    (grasp, *_) = [g for g in GraspCandidates(library.objects["plate_1"], PARALLEL) if g.pivot]
     pivot = grasp.pivot
-    assert pivot is not None
     X_WO = RigidTransform([0.3, -0.4, 0.75])
     (p_foot, first), (p_rim, _) = pivot.stages
     for f in np.linspace(0.0, first / pivot.angle_rad, 5):
@@ -153,6 +154,60 @@ def test_plate_pivot_rolls_on_its_far_edge(library):
         )
     tipped = PivotedPose(X_WO, pivot, 1.0)
     assert abs(tipped.rotation().matrix()[2, 2]) < np.cos(np.deg2rad(60))  # Tipped up.
+
+
+def test_rim_panel_grasps_lie_flat_on_one_rim_panel(library):
+    """Each rim_panel grasp closes along its panel's normal (the pads parallel to the panel's
+    faces), centred on the panel's mid-surface, and both pads' spheres nearest the fingertips
+    fall on the panel (inside its slant length), the tips short of its inner end."""
+    from station.object_models import (
+        PLATE_RIM_INNER_FRACTION,
+        PLATE_RIM_PANELS,
+        PLATE_RIM_WALL_M,
+    )
+
+    plate = library.objects["plate_1"]
+    r, depth = plate.bbox_max[0], plate.bbox_max[2]
+    inner = PLATE_RIM_INNER_FRACTION * r
+    tilt = np.arctan2(r - inner, depth)
+    slant = np.hypot(r - inner, depth)
+    panels = [g for g in GraspCandidates(plate, PARALLEL) if g.name.startswith("rim_panel_")]
+    assert len(panels) == PLATE_RIM_PANELS
+    for k, grasp in enumerate(panels):
+        theta = 2 * np.pi * k / PLATE_RIM_PANELS
+        radial = np.array([np.cos(theta), np.sin(theta), 0.0])
+        up_slope = np.sin(tilt) * radial + [0.0, 0.0, np.cos(tilt)]
+        normal = np.cos(tilt) * radial - [0.0, 0.0, np.sin(tilt)]
+        R = grasp.X_OG.rotation().matrix()
+        np.testing.assert_allclose(R[:, 1], normal, atol=1e-9)  # Closing along the normal.
+        np.testing.assert_allclose(R[:, 2], -up_slope, atol=1e-9)  # Down the slope.
+        # The panel box's centre, as geometry_parts.frustum_wall puts it (PLATE_RIM_WALL_M
+        # thick along the normal); where along it (from its inner end, m) G is.
+        r_mid = 0.5 * (inner + r) - 0.5 * PLATE_RIM_WALL_M * np.cos(tilt)
+        centre = r_mid * radial + [0.0, 0.0, 0.5 * depth]
+        p = grasp.X_OG.translation()
+        assert (p - centre) @ normal == pytest.approx(0.0, abs=1e-9)  # On the mid-surface.
+        along = (p - centre) @ up_slope + 0.5 * slant
+        tip = along - PARALLEL_TIP_BEYOND_G_M
+        assert 0.0 < tip < 0.012  # Short of the inner end, where the disc is.
+        rows = [tip + (1 - f) * PARALLEL_PAD_LENGTH_M for f in (0.9, 0.633)]
+        assert all(0.0 < row < slant for row in rows)
+
+
+def test_pre_place_starts_above_the_rack_spikes_beside_the_slot(panda_scenario):
+    """PrePlaceDistance: a plate going down between two spike columns starts its descent with
+    its lowest point 3 cm above the spikes' tips, though no spike is under it; on a flat table
+    the default 10 cm."""
+    from station.control.inverse_kinematics import PrePlaceDistance
+
+    scene = PlanningScene(LoadScenario(name="kitchen_corner", scenario_text=_StandPlate("plate_1")))
+    goal = RackPlacements(LoadLibrary(), (0.15, 0.53))[0].X_WO
+    spikes_top = max(c[:, 2].max() for c in scene.GeometryCorners("dish_rack"))
+    X = goal @ scene.X_WO("plate_1").inverse()
+    bottom = min(X.multiply(c.T).T[:, 2].min() for c in scene.GeometryCorners("plate_1"))
+    distance = PrePlaceDistance(scene, "plate_1", goal, "dish_rack")
+    assert bottom + distance == pytest.approx(spikes_top + 0.03, abs=1e-6)
+    assert PrePlaceDistance(scene, "plate_1", OnTable(0.3, 0.9), "table") == 0.1
 
 
 def test_grasps_that_hang_the_object_below_the_hand_rank_first(library):
@@ -432,25 +487,39 @@ def test_panda_carries_a_plate_to_the_dish_rack_without_dropping_it(library):
     from station.control.placement_outcome import ExecutePlacements
 
     scenario = LoadScenario(name="kitchen_corner", scenario_text=PLATE_ON_DESK)
-    task = PickAndPlaceTask("plate_1", RackPlacements(library, (0.10, 0.53)))
+    task = PickAndPlaceTask("plate_1", RackPlacements(library, (0.15, 0.53)))
     (record,) = ExecutePlacements(scenario, [task])
     assert record.status == "placed", (record.status, record.ik_failures[-3:])
     assert record.final_X_WO[2][3] > TABLE_TOP_M + 0.05  # In or on the rack, not on the desk.
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(
-    reason="the plate turns a few degrees in the rim pinch while it is carried, and the spike "
-    "columns leave 3.3 mm each side of it: it catches on the spikes in the descent and ends "
-    "lying on them (the grasp itself holds since the pads' mu was raised)",
-    strict=False,
-)
-def test_panda_stands_a_plate_in_the_dish_rack_of_the_kitchen_corner(library):
+def _StandPlate(name: str) -> str:
+    """kitchen_corner's objects replaced by plate `name` alone, where the scene stands it in the
+    plate stand."""
+    import yaml
+
+    from station.scenario import ScenarioPath
+
+    data = yaml.safe_load(ScenarioPath("kitchen_corner").read_text().replace("!Rpy", ""))
+    (entry,) = [o for o in data["objects"] if o["name"] == name]
+    t, rpy = entry["X_WO"]["translation"], entry["X_WO"]["rotation"]["deg"]
+    return (
+        f"{{robot: {{add_camera: false}}, objects: [{{name: {name}, file: '{entry['file']}', "
+        f"X_WO: {{translation: {t}, rotation: !Rpy {{deg: {rpy}}}}}}}]}}"
+    )
+
+
+def test_panda_moves_a_plate_from_the_stand_into_the_dish_rack(library):
+    """kitchen_corner: plate_1 standing in the plate stand is pinched at the top of its rim
+    (rim_panel grasps: both pads flat on one rim panel), lifted out, carried over the rack,
+    lowered between two spike columns (3.3 mm each side) from above their tips, and let go: it
+    stands in the rack, within 2 cm and 15 degrees, preferred (vertical)."""
     from station.control.placement_outcome import ExecutePlacements
 
-    scenario = LoadScenario(name="kitchen_corner", scenario_text=PLATE_ON_DESK)
-    task = PickAndPlaceTask("plate_1", RackPlacements(library, (0.10, 0.53)))
+    scenario = LoadScenario(name="kitchen_corner", scenario_text=_StandPlate("plate_1"))
+    task = PickAndPlaceTask("plate_1", RackPlacements(library, (0.15, 0.53)))
     (record,) = ExecutePlacements(scenario, [task])
+    assert record.grasp.startswith("rim_panel_")
     _check_record(record, max_error_m=0.02, max_error_deg=15.0)
     assert record.preferred
 

@@ -26,6 +26,7 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 
 from station.library import ObjectAsset
+from station.object_models import PLATE_RIM_INNER_FRACTION, PLATE_RIM_PANELS, PLATE_RIM_WALL_M
 
 PARALLEL = "parallel"
 THREE_FINGER = "three_finger"
@@ -284,6 +285,39 @@ def _parallel_rim(asset: ObjectAsset, count: int, squeeze: float) -> list[Grasp]
     return grasps
 
 
+def _parallel_rim_panel(asset: ObjectAsset, squeeze: float) -> list[Grasp]:
+    """The parallel gripper pinching one flat panel of a plate's sloped rim (object_models:
+    PLATE_RIM_PANELS panels PLATE_RIM_WALL_M thick), the pads flat on its two faces, coming in
+    down the slope towards the plate's centre: a plate standing on its edge (in a rack or a
+    plate stand) held at the top of its rim. Both pads touch the panel over an area, so the
+    pinch resists turning every way, and the plate hangs straight below it. The fingertips stop
+    short of the panel's inner end, where the upper one would meet the disc."""
+    r, depth = _rim_radius_height(asset)
+    inner = PLATE_RIM_INNER_FRACTION * r
+    tilt = float(np.arctan2(r - inner, depth))  # The panels' outward lean from vertical.
+    r_mid = 0.5 * (inner + r) - 0.5 * PLATE_RIM_WALL_M * np.cos(tilt)
+    slant = float(np.hypot(r - inner, depth))
+    short = 0.008  # The fingertips' distance from the panel's inner end, along it (m).
+    grasps = []
+    for k in range(PLATE_RIM_PANELS):
+        theta = 2 * np.pi * k / PLATE_RIM_PANELS
+        radial = _horizontal(theta)
+        up_slope = np.sin(tilt) * radial + np.array([0.0, 0.0, np.cos(tilt)])
+        normal = np.cos(tilt) * radial - np.array([0.0, 0.0, np.sin(tilt)])  # Out of the back.
+        centre = r_mid * radial + np.array([0.0, 0.0, 0.5 * depth])
+        inner_end = centre - 0.5 * slant * up_slope
+        p = inner_end + (PARALLEL_TIP_BEYOND_G_M + short) * up_slope
+        grasps.append(
+            Grasp(
+                f"rim_panel_{np.rad2deg(theta):05.1f}deg",
+                _frame(-up_slope, normal, p, 1),
+                _parallel_command(PLATE_RIM_WALL_M, squeeze, 0.0005),
+                width_m=PLATE_RIM_WALL_M,
+            )
+        )
+    return grasps
+
+
 def _plate_pivot(asset: ObjectAsset, radial: np.ndarray, p_OG: np.ndarray) -> Pivot:
     """Tipping a plate up about its far side, first on its foot ring (radius 0.75 r, at z 0),
     then, once the rim touches, on the rim's outer edge (radius r, at its top), until its centre
@@ -444,8 +478,9 @@ def GraspCandidates(asset: ObjectAsset, hand: str) -> list[Grasp]:
     if hand == PARALLEL:
         squeeze = 50.0
         if category in ("plate", "bowl"):
-            body = _body_grasps(asset, _yaws(8), squeeze) if category == "bowl" else []
-            return body + _parallel_rim(asset, 12, squeeze)
+            if category == "plate":
+                return _parallel_rim_panel(asset, squeeze) + _parallel_rim(asset, 12, squeeze)
+            return _body_grasps(asset, _yaws(8), squeeze) + _parallel_rim(asset, 12, squeeze)
         if category == "martini_glass":
             return _parallel_stem(asset, 8, squeeze)
         if category == "mug":

@@ -443,6 +443,39 @@ def SolveLine(
     )
 
 
+def PrePlaceDistance(
+    scene: PlanningScene,
+    object_name: str,
+    X_WO_goal: RigidTransform,
+    base: str,
+    least_m: float = 0.1,
+    clearance_m: float = 0.03,
+    most_m: float = 0.3,
+) -> float:
+    """How far above the place (m) a straight-down descent starts: at least `least_m`, and high
+    enough that the object's lowest point clears by `clearance_m` every part of `base` standing
+    within `clearance_m` of its footprint at the goal (a dish rack's spikes either side of the
+    slot a plate goes down into, a holder's rails), up to `most_m`.
+    Bounding boxes of the collision geometries; the object's measured at its current pose."""
+    if not base:
+        return least_m
+    X_OW = scene.X_WO(object_name).inverse()
+    object_corners = [
+        X_WO_goal.multiply(X_OW.multiply(c.T)).T for c in scene.GeometryCorners(object_name)
+    ]
+    if not object_corners:
+        return least_m
+    p = np.vstack(object_corners)
+    lo, hi = p[:, :2].min(axis=0) - clearance_m, p[:, :2].max(axis=0) + clearance_m
+    bottom = float(p[:, 2].min())
+    top = -np.inf
+    for c in scene.GeometryCorners(base):
+        c_lo, c_hi = c[:, :2].min(axis=0), c[:, :2].max(axis=0)
+        if np.all(c_lo <= hi) and np.all(lo <= c_hi):
+            top = max(top, float(c[:, 2].max()))
+    return float(np.clip(top - bottom + clearance_m, least_m, most_m))
+
+
 @dataclass(frozen=True)
 class PickPlaceConfigurations:
     """Robot positions at each pose of one pick-and-place (POSE_NAMES), the grasp used, the
@@ -493,9 +526,12 @@ def SolvePickAndPlace(
     failure: UnreachableError | None = None
     attempts: list[str] = []
     hand_open = np.asarray(scene.robot.hand_open_positions, dtype=float)
+    pre_place_m = PrePlaceDistance(scene, object_name, X_WO_goal, base)
     for grasp in candidates:
         X_GO = grasp.X_GO_held() if place_only is None else place_only[2]
-        poses = PickPlaceGripperPoses(X_WO_start, X_WO_goal, grasp, X_GO, approach_W=approach_W)
+        poses = PickPlaceGripperPoses(
+            X_WO_start, X_WO_goal, grasp, X_GO, pre_place_m=pre_place_m, approach_W=approach_W
+        )
         q: dict[str, np.ndarray] = {}
         hand_closed = np.asarray(grasp.command.contact_positions, dtype=float)
 

@@ -180,6 +180,22 @@ class PlanningScene:
         """Pose of object `name`'s body frame O in the world."""
         return self.object_body(name).EvalPoseInWorld(self.plant_context)
 
+    def GeometryCorners(self, model_name: str) -> list[np.ndarray]:
+        """The corners (8, 3) in W of each collision geometry's oriented bounding box, for model
+        instance `model_name` at the scene's current positions (m)."""
+        model = self.plant.GetModelInstanceByName(model_name)
+        query = self.query_object()
+        corners = []
+        for body in self._bodies(model):
+            for geometry_id in self.plant.GetCollisionGeometriesForBody(body):
+                obb = query.ComputeObbInWorld(geometry_id)
+                if obb is None:
+                    continue
+                signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+                X = obb.pose()
+                corners.append(X.multiply((signs * obb.half_width()).T).T)
+        return corners
+
     def p_WShoulder(self) -> np.ndarray:
         """Where the arm's shoulder (its link1 frame) is now (m, in W), for ranking grasps."""
         frame = self.plant.GetFrameByName("link1", self.arm)

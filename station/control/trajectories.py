@@ -261,6 +261,15 @@ def PlanTransit(
                 continue
             yield [q0, up0, up1, q1]
         yield [q0, home, q1]
+        # Straight down onto the end (a plate hanging from the hand into a rack's slot): the
+        # raised end pose lowered through IK points LINE_STEP_M apart.
+        for lift in lifts_m[1:]:
+            try:
+                up0 = _raised(scene, q0, lift, with_base, params, stats)
+                line = _vertical_line(scene, q1, lift, with_base, params, stats)
+            except UnreachableError:
+                continue
+            yield [q0, up0, *line, q1]
         # Coming in along the end's own approach (a side grasp under a glass's bowl, a hand
         # between neighbours): via the end pose backed off along -z_G.
         try:
@@ -344,6 +353,28 @@ def _backed(
 ) -> np.ndarray:
     """The robot positions with the gripper `back_m` behind its pose at q, along -z_G."""
     return _displaced(scene, q, with_base, params, stats, back_m=back_m)
+
+
+LINE_STEP_M = 0.04  # Spacing of the IK points of a straight vertical approach (m).
+
+
+def _vertical_line(
+    scene: PlanningScene,
+    q: np.ndarray,
+    lift_m: float,
+    with_base: bool,
+    params: IkParams,
+    stats: IkStats | None,
+) -> list[np.ndarray]:
+    """Robot positions with the gripper straight above its pose at q, from `lift_m` (world z)
+    down to one LINE_STEP_M above it, each IK seeded from the one below."""
+    steps = max(1, int(np.ceil(lift_m / LINE_STEP_M)))
+    line, seed = [], q
+    for _ in range(steps):
+        # Each pose one step above the last (seeded from it).
+        seed = _displaced(scene, seed, with_base, params, stats, up_m=lift_m / steps)
+        line.append(seed)
+    return line[::-1]
 
 
 def _raised(

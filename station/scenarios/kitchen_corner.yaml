@@ -14,7 +14,7 @@ directives:
 - add_weld:
     parent: table::surface
     child: dish_rack::base
-    X_PC: {translation: [-0.25, -0.22, 0.0]}
+    X_PC: {translation: [-0.2, -0.22, 0.0]}
 - add_model: {name: stemware_holder, file: 'package://drake_place/models/areas/stemware_holder_rails_1.sdf'}
 - add_weld:
     parent: table::surface
@@ -25,6 +25,11 @@ directives:
     parent: world
     child: robot_pedestal::base
     X_PC: {translation: [0.0, 0.0, 0.0]}
+- add_model: {name: plate_stand, file: 'package://drake_place/models/furniture/plate_stand.sdf'}
+- add_weld:
+    parent: table::surface
+    child: plate_stand::base
+    X_PC: {translation: [-0.528, -0.3, 0.0]}
 - add_model: {name: staging, file: 'package://drake_place/models/areas/flat_surface_desk_1.sdf'}
 - add_weld:
     parent: world
@@ -42,12 +47,12 @@ objects:
 - name: mug_1
   file: package://drake_place/models/objects/mug_1.sdf
   X_WO: {translation: [0.13, -0.47, 0.75224]}
-- name: plate_1
-  file: package://drake_place/models/objects/plate_1.sdf
-  X_WO: {translation: [-0.05, -0.4, 0.75224]}
-- name: plate_2
-  file: package://drake_place/models/objects/plate_2.sdf
-  X_WO: {translation: [-0.05, -0.68, 0.75224]}
 - name: bowl_1
   file: package://drake_place/models/objects/bowl_1.sdf
   X_WO: {translation: [0.52, -0.45, 0.75224]}
+- name: plate_1
+  file: package://drake_place/models/objects/plate_1.sdf
+  X_WO: {translation: [-0.23166, 0.45, 0.88448], rotation: !Rpy {deg: [0.0, 90.0, 0.0]}}
+- name: plate_2
+  file: package://drake_place/models/objects/plate_2.sdf
+  X_WO: {translation: [-0.15027, 0.45, 0.85029], rotation: !Rpy {deg: [0.0, 90.0, 0.0]}}
