@@ -47,13 +47,13 @@ from station.sensors import ScanViewPoses, WorldCameraConfig
 
 
 def _alternatives(ranked: RankedPlacements, name: str, first: np.ndarray, count: int):
-    """Object `name`'s next-best direct placements (model frame poses, area names), best
-    first, skipping ones within 2 cm and 10 degrees of `first` or of each other."""
+    """Object `name`'s next-best direct placements (model frame poses, area names, grasp
+    hints), best first, skipping ones within 2 cm and 10 degrees of `first` or of each other."""
     problem = ranked.problem
     i = problem.object_names.index(name)
     rows = np.flatnonzero(problem.direct.object_index == i)
     rows = rows[np.argsort(-problem.direct.weight[rows], kind="stable")]
-    chosen: list[tuple[np.ndarray, str]] = []
+    chosen: list[tuple[np.ndarray, str, str]] = []
     taken = [first]
     for c in rows:
         if len(chosen) == count:
@@ -66,7 +66,8 @@ def _alternatives(ranked: RankedPlacements, name: str, first: np.ndarray, count:
         ):
             continue
         taken.append(X)
-        chosen.append((X, problem.areas[problem.direct.area_index[c]].name))
+        area = problem.areas[problem.direct.area_index[c]].name
+        chosen.append((X, area, ranked.GraspHint(int(c))))
     return chosen
 
 
@@ -79,8 +80,8 @@ def PlanTasks(
     """Pick-and-place tasks for a plan: objects on areas first, then piles from the bottom up;
     among those, the objects that start highest first (the top of a starting pile is picked
     before what it lies on; `start_heights_m` gives each object's start z, m). Each task's
-    placements are the planned one and then `alternatives` next-best direct ones (the paper
-    retried with the next-best placement when one was unreachable)."""
+    placements are the planned one and then `alternatives` next-best direct ones, for piled
+    objects too (the paper retried with the next-best placement when one was unreachable)."""
     placements = {p.object: p for p in plan.placements}
     heights = start_heights_m or {}
 
@@ -101,12 +102,14 @@ def PlanTasks(
         p = placements[name]
         X = np.asarray(p.X_WO)
         # Straight down first, then sideways (a glass slides into a stemware slot).
-        options = [Placement(RigidTransform(X), p.base, auto_approach=True)]
-        if p.base_kind == "area":  # A pile's top follows its base: no alternatives.
-            options += [
-                Placement(RigidTransform(Y), base, auto_approach=True)
-                for Y, base in _alternatives(ranked, name, X, alternatives)
-            ]
+        hint = ranked.GraspHint(p.candidate) if p.base_kind == "area" else ""
+        options = [Placement(RigidTransform(X), p.base, auto_approach=True, grasp_hint=hint)]
+        # The next-best direct placements, also for the top of a pile (put on an area
+        # instead when its planned base cannot be reached).
+        options += [
+            Placement(RigidTransform(Y), base, auto_approach=True, grasp_hint=grasp)
+            for Y, base, grasp in _alternatives(ranked, name, X, alternatives)
+        ]
         tasks.append(PickAndPlaceTask(name, tuple(options)))
     return tasks
 

@@ -66,6 +66,7 @@ def RunScenario(
     """Perceives, scores, plans and executes `scenario`; returns the plan and the records.
     With `meshcat` the execution is recorded there. `diagram_file` receives the diagram's
     Graphviz. `step` (visualization.StepThrough or None) pauses after each stage."""
+    from station.builder import StopPerceptionRendering
     from station.control.placement_outcome import MeasureOutcome
 
     timings: dict[str, float] = {}
@@ -95,6 +96,8 @@ def RunScenario(
         meshcat.StartRecording(set_visualizations_while_recording=False)
     start = time.perf_counter()
     simulator.Initialize()
+    # The TaskLatch holds the tasks now: nothing looks through the cameras again.
+    StopPerceptionRendering(pipeline.station, context)
     controller_context = pipeline.controller.GetMyContextFromRoot(context)
     # The plan's size bounds the run; the tasks themselves are read from the controller (the
     # ones it took), so that nothing re-evaluates perception once the objects have moved.

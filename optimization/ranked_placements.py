@@ -43,6 +43,9 @@ class RankedPlacements:
     # Per object: the pose of its model frame M in its cloud frame O, so that the model's
     # planned pose is X_WM = X_WO @ X_OM (identity when the cloud is expressed in M).
     X_OM: dict[str, np.ndarray] = field(default_factory=dict)
+    # Per direct candidate (row of problem.direct): the name of a grasp known to reach it (the
+    # PlacementVerifier's), or "" when none is known; empty when nothing was checked.
+    direct_grasps: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -55,6 +58,16 @@ class RankedPlacements:
             "X_BO_stacked",
             _poses(self.X_BO_stacked, len(self.problem.stacked), "X_BO_stacked"),
         )
+        object.__setattr__(self, "direct_grasps", tuple(self.direct_grasps))
+        if self.direct_grasps and len(self.direct_grasps) != len(self.problem.direct):
+            raise ValueError(
+                f"direct_grasps: {len(self.direct_grasps)} names for "
+                f"{len(self.problem.direct)} direct candidates"
+            )
+
+    def GraspHint(self, row: int) -> str:
+        """The grasp known to reach direct candidate `row`, or ""."""
+        return self.direct_grasps[row] if self.direct_grasps else ""
 
     def ModelPose(self, name: str, X_WO: np.ndarray) -> np.ndarray:
         """X_WM of object `name`'s model frame, given its cloud frame's pose X_WO."""

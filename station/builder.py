@@ -22,12 +22,13 @@ from pydrake.geometry import (
     MakeRenderEngineVtk,
     Meshcat,
     RenderEngineVtkParams,
+    Role,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.sensors import CameraConfig, RgbdSensor
 from pydrake.visualization import ApplyVisualizationConfig
 
@@ -130,6 +131,23 @@ def MakeStation(
         object_names=object_names,
         area_names=tuple(scenario.area_kinds),
     )
+
+
+def StopPerceptionRendering(station: Station, root_context: Context) -> int:
+    """Removes the perception role of every geometry in `root_context`'s copy of the station's
+    scene, so that its cameras see nothing from then on; returns how many geometries lost it.
+    For runs that perceive once and then only simulate: SceneGraph moves every render engine's
+    copy of the geometry to its new pose at each pose update (every plant step), which with a
+    camera in the scene costs as much as the physics."""
+    scene_graph = station.diagram.GetSubsystemByName("scene_graph")
+    context = scene_graph.GetMyMutableContextFromRoot(root_context)
+    inspector = scene_graph.get_query_output_port().Eval(context).inspector()
+    source = station.plant.get_source_id()
+    removed = 0
+    for geometry_id in inspector.GetAllGeometryIds(Role.kPerception):
+        if inspector.GetOwningSourceName(geometry_id) == inspector.GetName(source):
+            removed += scene_graph.RemoveRole(context, source, geometry_id, Role.kPerception)
+    return removed
 
 
 def _process_directives(parser, directives, field_name: str, source: str) -> None:

@@ -456,7 +456,7 @@ SCENES: tuple[SceneSpec, ...] = (
         staging_asset="flat_surface_desk_1",
         # One object a spot (glass, mug, bowl), within reach and 3 cm or more apart, the glass
         # where its stem grasps reach.
-        pile_spots=((-0.04, 0.18), (-0.22, 0.13), (0.17, 0.15)),
+        pile_spots=((-0.04, 0.18), (-0.38, 0.1), (0.17, 0.15)),
         max_pile_height=1,
         # The plates stand in a plate stand at the table's left end, beside the rack: a plate
         # lying flat cannot be lifted by its rim with a parallel gripper (the pinch is a hinge),

@@ -195,19 +195,29 @@ def test_rim_panel_grasps_lie_flat_on_one_rim_panel(library):
 
 
 def test_pre_place_starts_above_the_rack_spikes_beside_the_slot(panda_scenario):
-    """PrePlaceDistance: a plate going down between two spike columns starts its descent with
+    """ClearanceDistance: a plate going down between two spike columns starts its descent with
     its lowest point 3 cm above the spikes' tips, though no spike is under it; on a flat table
-    the default 10 cm."""
-    from station.control.inverse_kinematics import PrePlaceDistance
+    the default 10 cm; a neighbour within 3 cm of the footprint counts, one further does not."""
+    from station.control.inverse_kinematics import ClearanceDistance
 
     scene = PlanningScene(LoadScenario(name="kitchen_corner", scenario_text=_StandPlate("plate_1")))
     goal = RackPlacements(LoadLibrary(), (0.15, 0.53))[0].X_WO
     spikes_top = max(c[:, 2].max() for c in scene.GeometryCorners("dish_rack"))
     X = goal @ scene.X_WO("plate_1").inverse()
     bottom = min(X.multiply(c.T).T[:, 2].min() for c in scene.GeometryCorners("plate_1"))
-    distance = PrePlaceDistance(scene, "plate_1", goal, "dish_rack")
+    distance = ClearanceDistance(scene, "plate_1", goal, ["dish_rack"])
     assert bottom + distance == pytest.approx(spikes_top + 0.03, abs=1e-6)
-    assert PrePlaceDistance(scene, "plate_1", OnTable(0.3, 0.9), "table") == 0.1
+    assert ClearanceDistance(scene, "plate_1", OnTable(0.3, 0.9), ["table"]) == 0.1
+    # In the stand plate_2 is 8 cm beside plate_1, out of its footprint: the default lift; a
+    # plate 5 cm beside it (within the 3 cm margin) is cleared.
+    both = PlanningScene(LoadScenario(name="kitchen_corner", scenario_text="{}"))
+    start = both.X_WO("plate_1")
+    assert ClearanceDistance(both, "plate_1", start, ["plate_stand", "plate_2"]) == 0.1
+    beside = RigidTransform([0.03, 0.0, 0.0]) @ start
+    neighbour_top = max(c[:, 2].max() for c in both.GeometryCorners("plate_2"))
+    lowest = min(c[:, 2].min() for c in both.GeometryCorners("plate_1"))
+    lift = ClearanceDistance(both, "plate_1", beside, ["plate_stand", "plate_2"])
+    assert lowest + lift == pytest.approx(neighbour_top + 0.03, abs=1e-6)
 
 
 def test_grasps_that_hang_the_object_below_the_hand_rank_first(library):

@@ -114,3 +114,45 @@ def test_verification_keeps_the_best_candidates_that_pass_each_check():
     checks = _ScriptedChecks(poses, unreachable={1}, unstable={2}, from_below={0})
     verified, _ = VerifyPlacements(ranked, checks, VerificationConfig(keep=2, max_checks=2))
     assert len(verified.problem.direct) == 0
+
+
+def test_the_top_of_a_pile_falls_back_to_direct_placements():
+    """PlanTasks: the base of a pile goes first; the object planned on top of it gets the
+    planned placement and then its next-best direct ones (in case its base cannot be
+    reached), skipping poses within 2 cm of each other."""
+    from drake_place.pipeline import PlanTasks
+    from optimization.placement_problem import (
+        DirectCandidate,
+        PlacementObject,
+        PlacementProblem,
+        PlacingArea,
+    )
+    from optimization.plan import PlacedObject, Plan
+    from optimization.ranked_placements import RankedPlacements
+
+    records = [DirectCandidate("plate", 0, "table", k, stability=1.0 - 0.1 * k) for k in range(3)]
+    records += [DirectCandidate("cup", 0, "table", k, stability=0.5 - 0.1 * k) for k in range(3)]
+    records.append(DirectCandidate("cup", 0, "table", 2, stability=0.0))  # Within 2 cm of k=2.
+    problem = PlacementProblem.FromRecords(
+        [PlacementObject("plate"), PlacementObject("cup")],
+        [PlacingArea("table", ((0.0, 0.0), (0.1, 0.0), (0.2, 0.0)))],
+        records,
+    )
+    poses = np.tile(np.eye(4), (len(records), 1, 1))
+    for row, record in enumerate(records):
+        poses[row, 0, 3] = 0.1 * record.location + (0.005 if row == 6 else 0.0)
+    ranked = RankedPlacements(problem, poses)
+    on_plate = np.eye(4)
+    on_plate[2, 3] = 0.05
+    plan = Plan(
+        placements=(
+            PlacedObject("plate", "table", "area", 0, 0, 0, 1.0, X_WO=np.eye(4)),
+            PlacedObject("cup", "plate", "object", 0, 0, 0, 0.2, X_WO=on_plate),
+        )
+    )
+    tasks = PlanTasks(plan, ranked, alternatives=3)
+    assert [t.object_name for t in tasks] == ["plate", "cup"]
+    cup = tasks[1]
+    assert [p.base for p in cup.placements] == ["plate", "table", "table", "table"]
+    xs = [p.X_WO.translation()[0] for p in cup.placements[1:]]
+    np.testing.assert_allclose(xs, [0.0, 0.1, 0.2])

@@ -139,6 +139,7 @@ def VerifyPlacements(
     direct = problem.direct
     start = time.perf_counter()
     keep = np.zeros(len(direct), dtype=bool)
+    grasps = [""] * len(direct)
     seconds = {"direction": 0.0, "reach": 0.0, "stability": 0.0}
     for i, name in enumerate(problem.object_names):
         for r, area in enumerate(problem.area_names):
@@ -166,6 +167,7 @@ def VerifyPlacements(
                     reach = checks.Reachable(name, X_WM, area)
                     seconds["reach"] += time.perf_counter() - t
                     verdict.reachable, verdict.reason = reach.reachable, reach.reason
+                    grasps[c] = reach.grasp if reach.reachable else ""
                 if verdict.reachable and config.stability:
                     t = time.perf_counter()
                     result = checks.Stable(name, X_WM)
@@ -204,6 +206,7 @@ def VerifyPlacements(
         X_WO_direct=ranked.X_WO_direct[keep],
         X_BO_stacked=ranked.X_BO_stacked[keep_stacked],
         X_OM=dict(ranked.X_OM),
+        direct_grasps=tuple(g for g, k in zip(grasps, keep, strict=True) if k),
     )
     return verified, report
 

@@ -79,11 +79,15 @@ class MotionSettings:
     open_s: float = 0.5  # Ramping the hand open.
     hold_after_open_s: float = 0.3
     approach_speed_m_per_s: float = 0.1
-    lift_speed_m_per_s: float = 0.08
+    lift_speed_m_per_s: float = 0.12
+    lower_speed_m_per_s: float = 0.15  # From the pre-place to `final_descent_m` above the place.
+    final_descent_m: float = 0.03  # The last stretch of the descent, slow and straight.
     descent_speed_m_per_s: float = 0.05
-    retreat_speed_m_per_s: float = 0.1
+    retreat_speed_m_per_s: float = 0.15
     margin_m: float = 0.004  # Least distance kept by the transits (robot and load vs scene).
     max_grasps: int = 16  # Grasps tried per placement before moving to the next placement.
+    # Grasps tried for a placement with a grasp hint (the verifier reached it with that one).
+    max_grasps_verified: int = 4
     dropped_m: float = 0.03  # The object is dropped if it is this far from where it was held.
     return_home: bool = True  # Go back to the home configuration after the last task.
     pivot_speed_m_per_s: float = 0.05  # The hand's speed while tipping an object on its edge.
@@ -442,6 +446,8 @@ class PickAndPlaceController(LeafSystem):
                 self.scene.p_WShoulder(),
                 (self._assets[name].bbox_min, self._assets[name].bbox_max),
             )
+            # A grasp known to reach this placement (the PlacementVerifier's) goes first.
+            ranked.sort(key=lambda g, hint=placement.grasp_hint: g.name != hint)
             if not ranked:
                 log.ik_failures.append(f"placement {k}: no grasp of this object for this hand")
                 break
@@ -450,14 +456,21 @@ class PickAndPlaceController(LeafSystem):
                 bases = list(
                     BasePoseCandidates(scene, X_WO_start.translation(), q_plant[scene.arm_indices])
                 )
-            for approach_W in self.Approaches(placement):
+            approaches = self.Approaches(placement)
+            max_grasps = self._settings.max_grasps
+            if placement.grasp_hint:
+                # Verified from above with that grasp (the others parked away): a few grasps
+                # from above, then the next placement.
+                approaches = approaches[:1]
+                max_grasps = self._settings.max_grasps_verified
+            for approach_W in approaches:
                 executive.approach_W = approach_W
                 where = f"placement {k}" + (
                     "" if approach_W == DOWN else f" (approach {np.round(approach_W, 3).tolist()})"
                 )
                 aligned = [g for g in ranked if _EntersAlong(g, placement.X_WO, approach_W)]
                 for base_q in bases:
-                    for grasp in aligned[: self._settings.max_grasps]:
+                    for grasp in aligned[:max_grasps]:
                         try:
                             segments = self._PickSegments(
                                 executive, task, k, grasp, q_plant, t, base_q
@@ -818,9 +831,32 @@ class PickAndPlaceController(LeafSystem):
                 )
                 q_place = path[-1]
             else:
+                # Down the line from the pre-place: quickly to `final_descent_m` short of the
+                # place, then slowly.
+                X_WG_pre = scene.X_WG(q["pre_place"])
+                X_WG_place = plan.poses.X_WG["place"]
+                p_pre, p_place = X_WG_pre.translation(), X_WG_place.translation()
+                length = float(np.linalg.norm(p_place - p_pre))
+                q_from = q["pre_place"]
+                X_WG_from = X_WG_pre
+                if length > settings.final_descent_m + 0.01:
+                    s = 1.0 - settings.final_descent_m / length
+                    X_WG_from = RigidTransform(X_WG_place.rotation(), p_pre + s * (p_place - p_pre))
+                    lower, path = self._path(
+                        q_from,
+                        LinePoses(X_WG_pre, X_WG_from),
+                        name,
+                        "lowering",
+                        settings.lower_speed_m_per_s,
+                        ignore=near,
+                    )
+                    segments.append(
+                        self._arm_segment("lower", lower, segments[-1].t1, hand_closed, hand_closed)
+                    )
+                    q_from = path[-1]
                 descent, path = self._path(
-                    q["pre_place"],
-                    LinePoses(scene.X_WG(q["pre_place"]), plan.poses.X_WG["place"]),
+                    q_from,
+                    LinePoses(X_WG_from, X_WG_place),
                     name,
                     "descent",
                     settings.descent_speed_m_per_s,

@@ -443,36 +443,36 @@ def SolveLine(
     )
 
 
-def PrePlaceDistance(
+def ClearanceDistance(
     scene: PlanningScene,
     object_name: str,
-    X_WO_goal: RigidTransform,
-    base: str,
+    X_WO: RigidTransform,
+    models: Sequence[str],
     least_m: float = 0.1,
     clearance_m: float = 0.03,
     most_m: float = 0.3,
 ) -> float:
-    """How far above the place (m) a straight-down descent starts: at least `least_m`, and high
-    enough that the object's lowest point clears by `clearance_m` every part of `base` standing
-    within `clearance_m` of its footprint at the goal (a dish rack's spikes either side of the
-    slot a plate goes down into, a holder's rails), up to `most_m`.
+    """How far straight up (m) object `object_name`, at X_WO, must go for its lowest point to
+    clear by `clearance_m` every part of `models` standing within `clearance_m` of its footprint
+    there: at least `least_m`, at most `most_m`. It sets where a straight-down descent starts
+    (above a dish rack's spikes either side of the slot a plate goes down into, above a plate
+    already standing beside it) and how high a lift goes (above the neighbour in a plate stand).
     Bounding boxes of the collision geometries; the object's measured at its current pose."""
-    if not base:
-        return least_m
     X_OW = scene.X_WO(object_name).inverse()
-    object_corners = [
-        X_WO_goal.multiply(X_OW.multiply(c.T)).T for c in scene.GeometryCorners(object_name)
-    ]
-    if not object_corners:
+    corners = [X_WO.multiply(X_OW.multiply(c.T)).T for c in scene.GeometryCorners(object_name)]
+    if not corners:
         return least_m
-    p = np.vstack(object_corners)
+    p = np.vstack(corners)
     lo, hi = p[:, :2].min(axis=0) - clearance_m, p[:, :2].max(axis=0) + clearance_m
     bottom = float(p[:, 2].min())
     top = -np.inf
-    for c in scene.GeometryCorners(base):
-        c_lo, c_hi = c[:, :2].min(axis=0), c[:, :2].max(axis=0)
-        if np.all(c_lo <= hi) and np.all(lo <= c_hi):
-            top = max(top, float(c[:, 2].max()))
+    for model in models:
+        if model == object_name:
+            continue
+        for c in scene.GeometryCorners(model):
+            c_lo, c_hi = c[:, :2].min(axis=0), c[:, :2].max(axis=0)
+            if np.all(c_lo <= hi) and np.all(lo <= c_hi):
+                top = max(top, float(c[:, 2].max()))
     return float(np.clip(top - bottom + clearance_m, least_m, most_m))
 
 
@@ -526,11 +526,20 @@ def SolvePickAndPlace(
     failure: UnreachableError | None = None
     attempts: list[str] = []
     hand_open = np.asarray(scene.robot.hand_open_positions, dtype=float)
-    pre_place_m = PrePlaceDistance(scene, object_name, X_WO_goal, base)
+    # What stands near the place and the start: the base, the supports, the other objects.
+    nearby = [base, *supports, *scene.object_names] if base else [*supports, *scene.object_names]
+    pre_place_m = ClearanceDistance(scene, object_name, X_WO_goal, nearby)
+    lift_m = ClearanceDistance(scene, object_name, X_WO_start, nearby)
     for grasp in candidates:
         X_GO = grasp.X_GO_held() if place_only is None else place_only[2]
         poses = PickPlaceGripperPoses(
-            X_WO_start, X_WO_goal, grasp, X_GO, pre_place_m=pre_place_m, approach_W=approach_W
+            X_WO_start,
+            X_WO_goal,
+            grasp,
+            X_GO,
+            lift_m=lift_m,
+            pre_place_m=pre_place_m,
+            approach_W=approach_W,
         )
         q: dict[str, np.ndarray] = {}
         hand_closed = np.asarray(grasp.command.contact_positions, dtype=float)

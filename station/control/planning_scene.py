@@ -62,6 +62,7 @@ class PlanningScene:
         robot = self.station.robot
         plant = self.plant
         self.robot = robot
+        self.object_names: tuple[str, ...] = tuple(self.station.object_names)
         self.arm = plant.GetModelInstanceByName(robot.name)
         self.hand = plant.GetModelInstanceByName(robot.hand)
         self.base = plant.GetModelInstanceByName(robot.base) if robot.base else None
@@ -260,6 +261,26 @@ class PlanningScene:
                 yield
         finally:
             self._carried = previous
+
+    @contextmanager
+    def CarriedUncounted(self) -> Iterator[None]:
+        """Within the block, the carried object (if any) counts for nothing: for inverse
+        kinematics inside a `Carrying` block, whose decision variables cannot move the object
+        (it would be checked where it last stood)."""
+        if self._carried is None:
+            yield
+            return
+        carried = self._set_of([self._carried[0]])
+        declaration = (
+            CollisionFilterDeclaration()
+            .ExcludeBetween(carried, self._robot_set)
+            .ExcludeBetween(carried, self._scene_set)
+        )
+        filter_id = self._filters.ApplyTransient(declaration)
+        try:
+            yield
+        finally:
+            self._filters.RemoveDeclaration(filter_id)
 
     # ---- Distances. ----
 

@@ -26,6 +26,8 @@ class Placement:
     # then horizontal moves along -y, +y, -x, +x of the base's frame (see `Approaches`).
     approach_W: tuple[float, float, float] = (0.0, 0.0, -1.0)
     auto_approach: bool = False
+    # A grasp (by name) known to reach this placement, tried first; "" for the usual order.
+    grasp_hint: str = ""
 
 
 @dataclass(frozen=True)

@@ -410,16 +410,17 @@ def _displaced(
         )
     finally:
         scene.SetPositions(q_saved)
-    return SolveGripperPose(
-        scene,
-        X_WG,
-        q,
-        with_base=with_base,
-        clearance_m=params.clearance_m,
-        params=params,
-        stats=stats,
-        pose="via",
-    )
+    with scene.CarriedUncounted():  # The transit's collision check covers what is carried.
+        return SolveGripperPose(
+            scene,
+            X_WG,
+            q,
+            with_base=with_base,
+            clearance_m=params.clearance_m,
+            params=params,
+            stats=stats,
+            pose="via",
+        )
 
 
 def CheckLimits(

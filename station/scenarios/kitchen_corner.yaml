@@ -46,7 +46,7 @@ objects:
   X_WO: {translation: [0.31, -0.42, 0.75224]}
 - name: mug_1
   file: package://drake_place/models/objects/mug_1.sdf
-  X_WO: {translation: [0.13, -0.47, 0.75224]}
+  X_WO: {translation: [-0.03, -0.5, 0.75224]}
 - name: bowl_1
   file: package://drake_place/models/objects/bowl_1.sdf
   X_WO: {translation: [0.52, -0.45, 0.75224]}
