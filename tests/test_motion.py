@@ -636,3 +636,31 @@ def test_tasks_can_come_from_the_input_port(panda_scenario):
     built.controller._Update(controller_context, state)
     (log,) = built.diagram.GetOutputPort("task_logs").Eval(context)
     assert log.object_name == "mug_1" and log.placement_index == 0 and log.grasp
+
+
+def test_a_grasp_hint_is_tried_first(panda_scenario, library):
+    """A placement's grasp_hint (a grasp the PlacementVerifier reached it with) is planned
+    before the usual order; without one the usual first reachable grasp is taken."""
+    from pydrake.common.value import AbstractValue
+
+    from station.control.diagram import MakePickAndPlaceDiagram
+
+    def planned_grasp(hint: str) -> str:
+        built = MakePickAndPlaceDiagram(panda_scenario, [])
+        context = built.diagram.CreateDefaultContext()
+        task = PickAndPlaceTask(
+            "mug_1", (Placement(OnTable(0.05, 0.45), "table", grasp_hint=hint),)
+        )
+        built.diagram.GetInputPort("tasks").FixValue(context, AbstractValue.Make([task]))
+        controller_context = built.controller.GetMyMutableContextFromRoot(context)
+        state = controller_context.get_mutable_state()
+        built.controller._Initialize(controller_context, state)
+        context.SetTime(0.01)
+        built.controller._Update(controller_context, state)
+        (log,) = built.diagram.GetOutputPort("task_logs").Eval(context)
+        return log.grasp
+
+    usual = planned_grasp("")
+    others = [g.name for g in GraspCandidates(library.objects["mug_1"], PARALLEL)]
+    hint = next(n for n in others if n != usual and n.startswith("body_p00"))
+    assert planned_grasp(hint) == hint

@@ -81,7 +81,9 @@ class _ScriptedChecks:
 
     def Reachable(self, name, X, area):
         self.calls.append(("reach", self._k(X)))
-        return Reach(self._k(X) not in self.unreachable | self.from_below, reason="scripted")
+        k = self._k(X)
+        reachable = k not in self.unreachable | self.from_below
+        return Reach(reachable, grasp=f"grasp_{k}" if reachable else "", reason="scripted")
 
     def Stable(self, name, X):
         self.calls.append(("stable", self._k(X)))
@@ -107,6 +109,9 @@ def test_verification_keeps_the_best_candidates_that_pass_each_check():
     verified, report = VerifyPlacements(ranked, checks, VerificationConfig(keep=2, max_checks=6))
     np.testing.assert_allclose(verified.X_WO_direct, poses[[3, 4]])
     assert list(verified.problem.direct.location) == [3, 4]
+    # The grasp each kept candidate was reached with goes along, for the controller to try first.
+    assert verified.direct_grasps == ("grasp_3", "grasp_4")
+    assert verified.GraspHint(1) == "grasp_4"
     assert ("reach", 0) not in checks.calls and ("stable", 1) not in checks.calls
     assert report.kept_direct == 2
     assert [v.candidate for v in report.verdicts] == [1, 2, 3, 4]

@@ -100,3 +100,29 @@ def test_a_weld_to_a_missing_frame_is_a_clear_error():
     )
     with pytest.raises(ScenarioError, match="field 'directives'"):
         MakeStation(scenario, source="inline")
+
+
+def test_stopping_perception_rendering_blanks_the_cameras(starter_station):
+    """StopPerceptionRendering removes every geometry's perception role in that context only:
+    its Kinect then sees nothing (no valid depth, no body's label), a fresh context still
+    does."""
+    from station.builder import StopPerceptionRendering
+
+    diagram = starter_station.diagram
+
+    def seen(context):
+        depth = diagram.GetOutputPort("panda_kinect.depth_image").Eval(context).data
+        labels = diagram.GetOutputPort("panda_kinect.label_image").Eval(context).data
+        valid = np.isfinite(depth) & (depth > 0)
+        bodies = {int(i) for i in range(starter_station.plant.num_bodies())}
+        return int(valid.sum()), bodies & set(np.unique(labels).tolist())
+
+    context = diagram.CreateDefaultContext()
+    HoldRobot(starter_station, context)
+    pixels, labels = seen(context)
+    assert pixels > 1000 and labels
+    assert StopPerceptionRendering(starter_station, context) > 10
+    assert seen(context) == (0, set())
+    fresh = diagram.CreateDefaultContext()
+    HoldRobot(starter_station, fresh)
+    assert seen(fresh)[0] == pixels
