@@ -77,6 +77,10 @@ class ScorerConfig:
     workspace_centre_W: tuple[float, float, float] | None = None
     workspace_radius_m: float | None = None
     workspace_lift_m: float = 0.12
+    # Also hanging candidates (drake_place.hanging_placements: a glass upside down in a
+    # stemware holder's slot, a mug on a bar by its handle) where both clouds carry outward
+    # normals of whole surfaces (model clouds); perceived clouds give none.
+    hanging: bool = False
 
     def __post_init__(self) -> None:
         if not self.location_spacing_m > 0 or not self.stack_spacing_m > 0:
@@ -186,6 +190,7 @@ def ScorePlacements(
             spacing_m=config.location_spacing_m,
             seed=config.seed,
             configurations=config.configurations,
+            hanging=config.hanging,
         )
         seconds["sample"] += time.perf_counter() - start
         if sampled is None:

@@ -121,9 +121,11 @@ def SampleDirect(
     spacing_m: float,
     seed: int,
     configurations=None,
+    hanging: bool = False,
 ) -> DirectCandidateSet | None:
-    """Candidates of `obj` on `area` centred on the area's grid locations; None if the object
-    lands nowhere on it."""
+    """Candidates of `obj` on `area` centred on the area's grid locations, with `hanging` also
+    the hanging ones (drake_place.hanging_placements, when both clouds have normals), each at
+    the location nearest its centroid; None if the object lands nowhere on it."""
     try:
         candidates = SamplePlacements(
             obj.cloud_O,
@@ -134,13 +136,47 @@ def SampleDirect(
             configurations=configurations,
         )
     except CloudError:
+        candidates = None
+    hung = None
+    if hanging and obj.cloud_O.normals is not None and area.cloud_W.normals is not None:
+        from drake_place.hanging_placements import SampleHangingPlacements
+
+        configuration, X_WO = SampleHangingPlacements(
+            obj.cloud_O, area.cloud_W, configurations=configurations, seed=seed
+        )
+        if len(X_WO):
+            hung = CandidateSet(
+                object_index=0,
+                base_index=0,
+                X_WB=np.eye(4),
+                configuration=configuration,
+                X_WO=X_WO,
+            )
+    if candidates is None and hung is None:
         return None
+    if hung is not None:
+        candidates = hung if candidates is None else _Joined(candidates, hung)
     # The rotated cloud's centroid is over the location: O's origin is the centroid.
     distance, location = cKDTree(locations_xy).query(candidates.X_WO[:, :2, 3])
     keep = distance < 0.5 * spacing_m
+    if hung is not None:  # Hanging ones lie where they fit, not on the grid: the nearest.
+        keep[len(candidates) - len(hung.X_WO) :] = True
     if not keep.any():
         return None
     return DirectCandidateSet(candidates.select(np.flatnonzero(keep)), location[keep])
+
+
+def _Joined(a: CandidateSet, b: CandidateSet) -> CandidateSet:
+    """The candidates of `a`, then those of `b` (same object and base)."""
+    return CandidateSet(
+        object_index=a.object_index,
+        base_index=a.base_index,
+        X_WB=a.X_WB,
+        configuration=np.concatenate([a.configuration, b.configuration]),
+        X_WO=np.concatenate([a.X_WO, b.X_WO]),
+        n_sampled=a.n_sampled,
+        n_penetrating=a.n_penetrating,
+    )
 
 
 def StackBaseCloud(base: ObjectCloud, configuration: int) -> Cloud:
