@@ -95,7 +95,7 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from drake_place.cloud import Cloud, CloudError
-from drake_place.sampling import NUM_CONFIGURATIONS, CubeRotations, MakeTransform
+from drake_place.sampling import CheckedConfigurations, CubeRotations, MakeTransform
 
 _WALL_NZ = 0.3  # |n_z| at most this: a wall point; below -this: entering a solid going up.
 _SEAT_NZ = 0.85  # n_z below -this (within ~32 degrees of straight down): a seat point.
@@ -700,11 +700,7 @@ def SampleHangingPlacements(
             f"max_candidates_per_configuration must be at least 1, "
             f"got {max_candidates_per_configuration}"
         )
-    if configurations is None:
-        configurations = range(NUM_CONFIGURATIONS)
-    configurations = [int(j) for j in configurations]
-    if any(not 0 <= j < NUM_CONFIGURATIONS for j in configurations):
-        raise ValueError(f"configurations must be in 0..23, got {configurations}")
+    configurations = CheckedConfigurations(configurations)
     empty = np.zeros(0, dtype=np.int64), np.zeros((0, 4, 4))
     h = float(resolution_m)
     p_O, n_O = object_cloud.xyz, object_cloud.normals

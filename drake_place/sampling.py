@@ -63,6 +63,16 @@ def CubeRotations() -> np.ndarray:
     return _cube_rotations().copy()
 
 
+def CheckedConfigurations(configurations: Sequence[int] | None) -> list[int]:
+    """The configuration indices asked for (all 24 for None), checked to be in 0..23."""
+    if configurations is None:
+        configurations = range(NUM_CONFIGURATIONS)
+    configurations = [int(j) for j in configurations]
+    if any(not 0 <= j < NUM_CONFIGURATIONS for j in configurations):
+        raise ValueError(f"configurations must be in 0..23, got {configurations}")
+    return configurations
+
+
 def MakeTransform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Returns the 4x4 homogeneous transform with rotation R (3x3) and translation p (3,)."""
     X = np.eye(4)
@@ -277,11 +287,7 @@ def SamplePlacements(
             f"contact_radius_m must be in (0, column_size_m = {column_size_m}], "
             f"got {contact_radius_m}"
         )
-    if configurations is None:
-        configurations = range(NUM_CONFIGURATIONS)
-    configurations = [int(j) for j in configurations]
-    if any(not 0 <= j < NUM_CONFIGURATIONS for j in configurations):
-        raise ValueError(f"configurations must be in 0..23, got {configurations}")
+    configurations = CheckedConfigurations(configurations)
     X_WB = np.eye(4) if X_WB is None else np.asarray(X_WB, dtype=np.float64)
 
     locations = SampleLocations(base_cloud, spacing_m=spacing_m, jitter=jitter, seed=seed)

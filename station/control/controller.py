@@ -837,34 +837,22 @@ class PickAndPlaceController(LeafSystem):
                 X_WG_place = plan.poses.X_WG["place"]
                 p_pre, p_place = X_WG_pre.translation(), X_WG_place.translation()
                 length = float(np.linalg.norm(p_place - p_pre))
-                q_from = q["pre_place"]
-                X_WG_from = X_WG_pre
+                stages = [(X_WG_pre, X_WG_place, "descent", settings.descent_speed_m_per_s)]
                 if length > settings.final_descent_m + 0.01:
                     s = 1.0 - settings.final_descent_m / length
-                    X_WG_from = RigidTransform(X_WG_place.rotation(), p_pre + s * (p_place - p_pre))
-                    lower, path = self._path(
-                        q_from,
-                        LinePoses(X_WG_pre, X_WG_from),
-                        name,
-                        "lowering",
-                        settings.lower_speed_m_per_s,
-                        ignore=near,
+                    X_WG_mid = RigidTransform(X_WG_place.rotation(), p_pre + s * (p_place - p_pre))
+                    stages = [
+                        (X_WG_pre, X_WG_mid, "lower", settings.lower_speed_m_per_s),
+                        (X_WG_mid, X_WG_place, "descent", settings.descent_speed_m_per_s),
+                    ]
+                path = [q["pre_place"]]
+                for X_from, X_to, stage, speed in stages:
+                    move, path = self._path(
+                        path[-1], LinePoses(X_from, X_to), name, stage, speed, ignore=near
                     )
                     segments.append(
-                        self._arm_segment("lower", lower, segments[-1].t1, hand_closed, hand_closed)
+                        self._arm_segment(stage, move, segments[-1].t1, hand_closed, hand_closed)
                     )
-                    q_from = path[-1]
-                descent, path = self._path(
-                    q_from,
-                    LinePoses(X_WG_from, X_WG_place),
-                    name,
-                    "descent",
-                    settings.descent_speed_m_per_s,
-                    ignore=near,
-                )
-                segments.append(
-                    self._arm_segment("descent", descent, segments[-1].t1, hand_closed, hand_closed)
-                )
                 q_place = path[-1]
         q = dict(q)
         q["place"] = q_place

@@ -248,28 +248,30 @@ def PlanTransit(
     if with_base and scene.base is not None:
         home = np.concatenate([home, q0[len(home) :]])
 
+    def raised(q: np.ndarray, lift: float) -> np.ndarray:
+        return _raised(scene, q, lift, with_base, params, stats)
+
+    def via(lift: float, end_waypoints) -> list[np.ndarray] | None:
+        """q0 raised by `lift`, then `end_waypoints(lift)`; None when one is unreachable."""
+        try:
+            return [raised(q0, lift), *end_waypoints(lift)]
+        except UnreachableError:
+            return None
+
     def candidates():
         # Lazily: each costs inverse kinematics, and the first clear one is taken.
-        for lift in lifts_m:
+        for lift in lifts_m:  # Straight, then up, across and down.
             if lift == 0.0:
                 yield [q0, q1]
-                continue
-            try:
-                up0 = _raised(scene, q0, lift, with_base, params, stats)
-                up1 = _raised(scene, q1, lift, with_base, params, stats)
-            except UnreachableError:
-                continue
-            yield [q0, up0, up1, q1]
+            elif (w := via(lift, lambda L: [raised(q1, L)])) is not None:
+                yield [q0, *w, q1]
         yield [q0, home, q1]
         # Straight down onto the end (a plate hanging from the hand into a rack's slot): the
         # raised end pose lowered through IK points LINE_STEP_M apart.
         for lift in lifts_m[1:]:
-            try:
-                up0 = _raised(scene, q0, lift, with_base, params, stats)
-                line = _vertical_line(scene, q1, lift, with_base, params, stats)
-            except UnreachableError:
-                continue
-            yield [q0, up0, *line, q1]
+            line = via(lift, lambda L: _vertical_line(scene, q1, L, with_base, params, stats))
+            if line is not None:
+                yield [q0, *line, q1]
         # Coming in along the end's own approach (a side grasp under a glass's bowl, a hand
         # between neighbours): via the end pose backed off along -z_G.
         try:
@@ -277,12 +279,8 @@ def PlanTransit(
         except UnreachableError:
             return
         for lift in lifts_m[1:]:
-            try:
-                up0 = _raised(scene, q0, lift, with_base, params, stats)
-                up_back = _raised(scene, back1, lift, with_base, params, stats)
-            except UnreachableError:
-                continue
-            yield [q0, up0, up_back, back1, q1]
+            if (w := via(lift, lambda L: [raised(back1, L), back1])) is not None:
+                yield [q0, *w, q1]
         yield [q0, home, back1, q1]
 
     for waypoints in candidates():
