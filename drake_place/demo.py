@@ -48,6 +48,7 @@ def RunDemo(
     seed: int = 0,
     step: bool = False,
     solver: str = "lp",
+    known_models: bool = False,
 ) -> DemoResult:
     """Runs the demo; `on_meshcat_ready(url)` is called as soon as Meshcat listens.
     `max_objects` keeps the scenario's first objects only (a quick run)."""
@@ -72,7 +73,14 @@ def RunDemo(
         on_meshcat_ready(meshcat.web_url())
     stepper = StepThrough(meshcat, enabled=step)
     result = RunScenario(
-        scenario, model, meshcat=meshcat, solver=solver, seed=seed, source=source, step=stepper
+        scenario,
+        model,
+        meshcat=meshcat,
+        solver=solver,
+        seed=seed,
+        source=source,
+        step=stepper,
+        known_models=known_models,
     )
     timings = dict(result.timings)
     demo = DemoResult(scenario=scenario_name, robot=scenario.robot.kind, timings=timings)

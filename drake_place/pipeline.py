@@ -232,9 +232,11 @@ def BuildPipeline(
     source: str = "scenario",
     package_xmls: Sequence = (),
     verify: VerificationConfig | None = DEFAULT_VERIFICATION,
+    known_models: bool = False,
 ) -> PipelineDiagram:
     """Builds the one-diagram pipeline for `scenario` (not modified); `verify` None skips
-    the PlacementVerifier."""
+    the PlacementVerifier; `known_models` scores the station's models registered to what
+    was perceived (perception.known_models) instead of the perceived clouds."""
     from station.control.controller import PickAndPlaceController
     from station.control.diagram import ConnectController
 
@@ -269,7 +271,14 @@ def BuildPipeline(
     )
     X_WM = {o.name: o.X_WO.GetDeterministicValue().GetAsMatrix4() for o in scenario.objects}
     scorer_config = scorer_config or RobotScorerConfig(scenario, robot, seed)
-    scorer = builder.AddSystem(PlacementScorer(model, scorer_config, X_WM, voxel_m=0.005))
+    known = None
+    if known_models:
+        from drake_place.perception.known_models import KnownModelsOfStation
+
+        known = KnownModelsOfStation(station)
+    scorer = builder.AddSystem(
+        PlacementScorer(model, scorer_config, X_WM, voxel_m=0.005, known_models=known)
+    )
     scorer.set_name("placement_scorer")
     planner = builder.AddSystem(
         PlacementPlanner(solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)

@@ -62,17 +62,27 @@ def RunScenario(
     source: str = "scenario",
     diagram_file: Path | None = None,
     step=None,
+    known_models: bool = False,
 ) -> RunResult:
     """Perceives, scores, plans and executes `scenario`; returns the plan and the records.
     With `meshcat` the execution is recorded there. `diagram_file` receives the diagram's
-    Graphviz. `step` (visualization.StepThrough or None) pauses after each stage."""
+    Graphviz. `step` (visualization.StepThrough or None) pauses after each stage. With
+    `known_models` the scorer works on the station's models registered to the perceived clouds
+    (the paper's known-model mode; perception.known_models)."""
     from station.builder import StopPerceptionRendering
     from station.control.placement_outcome import MeasureOutcome
 
     timings: dict[str, float] = {}
     start = time.perf_counter()
     pipeline = BuildPipeline(
-        scenario, model, meshcat=meshcat, solver=solver, top_k=top_k, seed=seed, source=source
+        scenario,
+        model,
+        meshcat=meshcat,
+        solver=solver,
+        top_k=top_k,
+        seed=seed,
+        source=source,
+        known_models=known_models,
     )
     timings["build_s"] = time.perf_counter() - start
     if diagram_file is not None:

@@ -32,6 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--step", action="store_true", help="pause after each stage (Meshcat 'Next stage')"
     )
+    parser.add_argument(
+        "--known-models",
+        action="store_true",
+        help="the paper's known-model mode: objects registered (ICP) to their models, areas "
+        "from the station's models, hanging placements sampled",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
         only_objects=None if args.objects is None else args.objects.split(","),
         seed=args.seed,
         step=args.step,
+        known_models=args.known_models,
     )
     print(f"demo: {result.scenario} ({result.robot}), {len(result.objects)} objects")
     print(f"  {'object':<18} {'placed on':<18} stable preferred correct")

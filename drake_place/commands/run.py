@@ -25,6 +25,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-meshcat", action="store_true", help="headless")
     parser.add_argument("--step", action="store_true", help="pause after each stage")
     parser.add_argument("--scenario-text", default="{}", help="inline YAML overriding the scenario")
+    parser.add_argument(
+        "--known-models",
+        action="store_true",
+        help="the paper's known-model mode: objects registered (ICP) to their models, areas "
+        "from the station's models, hanging placements sampled",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -65,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
             source=source,
             diagram_file=args.diagram if trial == 0 else None,
             step=StepThrough(meshcat, enabled=args.step) if trial == 0 else None,
+            known_models=args.known_models,
         )
         summary = result.Summary()
         trials.append({"trial": trial, "seed": seed} | summary)

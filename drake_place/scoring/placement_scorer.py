@@ -11,6 +11,7 @@ placement program (optimization.placement_planner_system.PlacementPlanner) takes
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections.abc import Mapping, Sequence
@@ -442,7 +443,10 @@ class PlacementScorer(LeafSystem):
     optionally `X_WM_start` (object name -> 4x4 pose of its model frame now), so that planned
     poses are reported for the model frames rather than the clouds' centroid frames, and
     `voxel_m`, a voxel (m) object clouds are down-sampled to first (the training clouds'
-    density, 5 mm, bounds the scoring time).
+    density, 5 mm, bounds the scoring time). With `known_models`
+    (perception.known_models.KnownModels) the paper's known-model mode: objects registered to
+    their models and replaced by them, areas by theirs (`known_config`: a KnownModelConfig),
+    hanging placements sampled too; `last_registrations` then holds the registrations.
     """
 
     def __init__(
@@ -451,9 +455,14 @@ class PlacementScorer(LeafSystem):
         config: ScorerConfig | None = None,
         X_WM_start: Mapping[str, np.ndarray] | None = None,
         voxel_m: float | None = None,
+        known_models=None,
+        known_config=None,
     ):
         super().__init__()
         self._voxel_m = voxel_m
+        self._known = known_models
+        self._known_config = known_config
+        self.last_registrations: dict = {}
         from drake_place.perception.perception_system import PerceivedScene
 
         self._model = model
@@ -486,15 +495,27 @@ class PlacementScorer(LeafSystem):
                 else VoxelDownsample(segment.cloud, self._voxel_m)
             )
 
-        objects = [
-            ObjectCloud.FromWorldCloud(s.name, cloud(s), self._X_WM_start.get(s.name))
-            for s in object_segments
-            if s.kind == OBJECT
-        ]
-        areas = [AreaCloud(s.name, s.cloud) for s in area_segments if s.kind == AREA]
+        config = self._config
+        if self._known is not None:
+            from drake_place.perception.known_models import KnownClouds
+
+            objects, areas, self.last_registrations = KnownClouds(
+                {s.name: s.cloud for s in object_segments if s.kind == OBJECT},
+                [s.name for s in area_segments if s.kind == AREA],
+                self._known,
+                self._known_config,
+            )
+            config = dataclasses.replace(config, hanging=True)
+        else:
+            objects = [
+                ObjectCloud.FromWorldCloud(s.name, cloud(s), self._X_WM_start.get(s.name))
+                for s in object_segments
+                if s.kind == OBJECT
+            ]
+            areas = [AreaCloud(s.name, s.cloud) for s in area_segments if s.kind == AREA]
         if not objects:
             output.set_value(RankedPlacements())
             return
-        result = ScorePlacements(objects, areas, self._model, self._config)
+        result = ScorePlacements(objects, areas, self._model, config)
         self.last_seconds = result.seconds
         output.set_value(result.ranked)

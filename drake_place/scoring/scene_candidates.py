@@ -59,6 +59,8 @@ class AreaCloud:
     name: str
     cloud_W: Cloud
     is_area: bool = True  # False for the top of another object (semantic base height 0).
+    # Finer samples of the same surface (with normals), for hanging placements; None: cloud_W.
+    fine_cloud_W: Cloud | None = None
 
 
 def ConfigurationFootprints(cloud_O: Cloud, stack_height_ratio: float = 1.5):
@@ -138,11 +140,12 @@ def SampleDirect(
     except CloudError:
         candidates = None
     hung = None
-    if hanging and obj.cloud_O.normals is not None and area.cloud_W.normals is not None:
+    base = area.fine_cloud_W if area.fine_cloud_W is not None else area.cloud_W
+    if hanging and obj.cloud_O.normals is not None and base.normals is not None:
         from drake_place.hanging_placements import SampleHangingPlacements
 
         configuration, X_WO = SampleHangingPlacements(
-            obj.cloud_O, area.cloud_W, configurations=configurations, seed=seed
+            obj.cloud_O, base, configurations=configurations, seed=seed
         )
         if len(X_WO):
             hung = CandidateSet(
