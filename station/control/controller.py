@@ -459,9 +459,8 @@ class PickAndPlaceController(LeafSystem):
             approaches = self.Approaches(placement)
             max_grasps = self._settings.max_grasps
             if placement.grasp_hint:
-                # Verified from above with that grasp (the others parked away): a few grasps
-                # from above, then the next placement.
-                approaches = approaches[:1]
+                # Verified with that grasp (the others parked away): a few grasps each way in,
+                # then the next placement.
                 max_grasps = self._settings.max_grasps_verified
             for approach_W in approaches:
                 executive.approach_W = approach_W
