@@ -8,6 +8,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from drake_place.cli import main
@@ -117,3 +118,22 @@ def test_demo_end_to_end_writes_recording_and_summary(tmp_path):
     commands = _embedded_commands(html.read_text())
     assert b"set_animation" in commands  # The recording replays.
     assert b"/drake/illustration/mug_1" in commands
+
+
+@pytest.mark.slow
+def test_known_model_demo_hangs_the_martini_glass_on_the_stemware_holder(tmp_path):
+    """With --known-models (the glass registered to its model, the holder's model, hanging
+    placements sampled) the glass ends upside down on the holder's rails, stem between them:
+    stable, preferred and semantically correct (about 75 s)."""
+    summary = tmp_path / "demo.json"
+    result = _run(
+        "demo", "--no-meshcat", "--known-models", "--objects", "martini_glass_1,bowl_1",
+        "--json", str(summary),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    glass = {o["name"]: o for o in json.loads(summary.read_text())["objects"]}["martini_glass_1"]
+    assert glass["base"] == "stemware_holder"
+    assert glass["stable"] and glass["preferred"] and glass["correct"]
+    X = np.array(glass["final_X_WO"])
+    assert X[2, 2] < -0.99  # Upside down.
+    assert 0.741484 + 0.345966 < X[2, 3] < 0.741484 + 0.345966 + 0.01  # Foot on the rails.
