@@ -457,13 +457,16 @@ def ClearanceDistance(
     there: at least `least_m`, at most `most_m`. It sets where a straight-down descent starts
     (above a dish rack's spikes either side of the slot a plate goes down into, above a plate
     already standing beside it) and how high a lift goes (above the neighbour in a plate stand).
+    A part standing within the footprint itself, above the object's lowest point by 1 cm or
+    more (the object hangs below it), gives `least_m`: no straight descent gets there.
     Bounding boxes of the collision geometries; the object's measured at its current pose."""
     X_OW = scene.X_WO(object_name).inverse()
     corners = [X_WO.multiply(X_OW.multiply(c.T)).T for c in scene.GeometryCorners(object_name)]
     if not corners:
         return least_m
     p = np.vstack(corners)
-    lo, hi = p[:, :2].min(axis=0) - clearance_m, p[:, :2].max(axis=0) + clearance_m
+    inner_lo, inner_hi = p[:, :2].min(axis=0), p[:, :2].max(axis=0)
+    lo, hi = inner_lo - clearance_m, inner_hi + clearance_m
     bottom = float(p[:, 2].min())
     top = -np.inf
     for model in models:
@@ -471,8 +474,15 @@ def ClearanceDistance(
             continue
         for c in scene.GeometryCorners(model):
             c_lo, c_hi = c[:, :2].min(axis=0), c[:, :2].max(axis=0)
-            if np.all(c_lo <= hi) and np.all(lo <= c_hi):
-                top = max(top, float(c[:, 2].max()))
+            if not (np.all(c_lo <= hi) and np.all(lo <= c_hi)):
+                continue
+            c_top = float(c[:, 2].max())
+            if c_top > bottom + 0.01 and np.all(c_lo < inner_hi) and np.all(inner_lo < c_hi):
+                # Part of it stands over the object's footprint above its lowest point (a
+                # holder's rail over a hanging glass's bowl): straight down cannot get there,
+                # and the default distance leaves the transit to find that out.
+                return least_m
+            top = max(top, c_top)
     return float(np.clip(top - bottom + clearance_m, least_m, most_m))
 
 
