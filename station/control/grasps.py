@@ -522,22 +522,17 @@ def RankGrasps(
     """The grasps reordered for an arm whose shoulder is at p_WR (m, in W): those approaching
     away from the robot at both the pick and the place first (an arm reaches further that way),
     then those whose grasp points lie nearer the shoulder. Before all that, grasps that hold
-    the object at the place, and as lifted from the start, with its centre (of its bounding
-    box) nearly straight below the gripper come first: a pinch resists little gravity torque,
-    so a plate stood in a rack is held at its top, and one lying flat is tipped up first."""
+    the object at the place with its centre (of its bounding box) nearly straight below the
+    gripper come first: a pinch resists little gravity torque, so a plate stood in a rack is held
+    at its top."""
     p_OC = 0.5 * (np.asarray(asset_bbox[0]) + np.asarray(asset_bbox[1]))
-
-    def lever_at(X_WO: RigidTransform, X_OG: RigidTransform) -> float:
-        """Horizontal lever (m) of gravity about the grasp, plus how far the centre is above
-        it (held from below, the object would topple in the hand)."""
-        r_GC = X_WO @ p_OC - (X_WO @ X_OG).translation()
-        return float(np.linalg.norm(r_GC[:2])) + max(0.0, float(r_GC[2]))
 
     def score(grasp: Grasp) -> tuple[float, float, float]:
         total, distance = 0.0, 0.0
-        lever = lever_at(X_WO_goal, grasp.X_GO_held().inverse())
-        if grasp.pivot is None:  # Lifted as grasped (a pivot tips it up first).
-            lever = max(lever, lever_at(X_WO_start, grasp.X_OG))
+        X_WG_place = X_WO_goal @ grasp.X_GO_held().inverse()
+        r_GC = X_WO_goal @ p_OC - X_WG_place.translation()
+        lever = float(np.linalg.norm(r_GC[:2]))  # Horizontal lever of gravity about the grasp.
+        lever += max(0.0, float(r_GC[2]))  # Held from below, it would topple in the hand.
         for X_WO in (X_WO_start, X_WO_goal):
             X_WG = X_WO @ grasp.X_OG
             approach = X_WG.rotation().matrix()[:, 2]
