@@ -12,6 +12,14 @@ from drake_place.errors import UserError
 STDOUT = "-"
 
 
+def AddOptionalJsonArgument(parser, help_text: str) -> None:
+    """`--json [FILE]`: write to FILE, or print to standard output (STDOUT) when no FILE is
+    given; None when the flag is absent."""
+    parser.add_argument(
+        "--json", nargs="?", const=STDOUT, default=None, metavar="FILE", help=help_text
+    )
+
+
 def CheckWritable(path: Path | None, what: str = "--json") -> None:
     """Raises UserError (naming `what` and the file) when `path` could not be written: it is a
     folder, or its nearest existing ancestor is a file or read-only. Commands call this before

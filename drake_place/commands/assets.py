@@ -13,15 +13,11 @@ _LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from drake_place.json_output import STDOUT
+    from drake_place.json_output import AddOptionalJsonArgument
 
-    parser.add_argument(
-        "--json",
-        nargs="?",
-        const=STDOUT,
-        default=None,
-        metavar="FILE",
-        help='write {"objects": [...], "areas": [...]} to FILE (print it when no FILE is given)',
+    AddOptionalJsonArgument(
+        parser,
+        'write {"objects": [...], "areas": [...]} to FILE (print it when no FILE is given)',
     )
 
 

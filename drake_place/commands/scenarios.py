@@ -15,15 +15,11 @@ _LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from drake_place.json_output import STDOUT
+    from drake_place.json_output import AddOptionalJsonArgument
 
-    parser.add_argument(
-        "--json",
-        nargs="?",
-        const=STDOUT,
-        default=None,
-        metavar="FILE",
-        help="write the rows as JSON to FILE (print them when no FILE is given)",
+    AddOptionalJsonArgument(
+        parser,
+        "write the rows as JSON to FILE (print them when no FILE is given)",
     )
 
 
