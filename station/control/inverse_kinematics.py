@@ -15,7 +15,7 @@ Frames: W world, O the object's body frame, G the gripper frame (z_G the approac
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -451,6 +451,7 @@ def ClearanceDistance(
     least_m: float = 0.1,
     clearance_m: float = 0.03,
     most_m: float = 0.3,
+    corners: Mapping[str, list[np.ndarray]] | None = None,
 ) -> float:
     """How far straight up (m) object `object_name`, at X_WO, must go for its lowest point to
     clear by `clearance_m` every part of `models` standing within `clearance_m` of its footprint
@@ -459,12 +460,17 @@ def ClearanceDistance(
     already standing beside it) and how high a lift goes (above the neighbour in a plate stand).
     A part standing within the footprint itself, above the object's lowest point by 1 cm or
     more (the object hangs below it), gives `least_m`: no straight descent gets there.
-    Bounding boxes of the collision geometries; the object's measured at its current pose."""
+    Bounding boxes of the collision geometries (`corners`, by model name, when already computed
+    by `PlanningScene.GeometryCorners`); the object's measured at its current pose."""
+
+    def corners_of(model: str) -> list[np.ndarray]:
+        return corners[model] if corners is not None else scene.GeometryCorners(model)
+
     X_OW = scene.X_WO(object_name).inverse()
-    corners = [X_WO.multiply(X_OW.multiply(c.T)).T for c in scene.GeometryCorners(object_name)]
-    if not corners:
+    placed = [X_WO.multiply(X_OW.multiply(c.T)).T for c in corners_of(object_name)]
+    if not placed:
         return least_m
-    p = np.vstack(corners)
+    p = np.vstack(placed)
     inner_lo, inner_hi = p[:, :2].min(axis=0), p[:, :2].max(axis=0)
     lo, hi = inner_lo - clearance_m, inner_hi + clearance_m
     bottom = float(p[:, 2].min())
@@ -472,7 +478,7 @@ def ClearanceDistance(
     for model in models:
         if model == object_name:
             continue
-        for c in scene.GeometryCorners(model):
+        for c in corners_of(model):
             c_lo, c_hi = c[:, :2].min(axis=0), c[:, :2].max(axis=0)
             if not (np.all(c_lo <= hi) and np.all(lo <= c_hi)):
                 continue
@@ -538,8 +544,9 @@ def SolvePickAndPlace(
     hand_open = np.asarray(scene.robot.hand_open_positions, dtype=float)
     # What stands near the place and the start: the base, the supports, the other objects.
     nearby = [base, *supports, *scene.object_names] if base else [*supports, *scene.object_names]
-    pre_place_m = ClearanceDistance(scene, object_name, X_WO_goal, nearby)
-    lift_m = ClearanceDistance(scene, object_name, X_WO_start, nearby)
+    corners = {m: scene.GeometryCorners(m) for m in {object_name, *nearby}}
+    pre_place_m = ClearanceDistance(scene, object_name, X_WO_goal, nearby, corners=corners)
+    lift_m = ClearanceDistance(scene, object_name, X_WO_start, nearby, corners=corners)
     for grasp in candidates:
         X_GO = grasp.X_GO_held() if place_only is None else place_only[2]
         poses = PickPlaceGripperPoses(
