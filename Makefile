@@ -12,7 +12,7 @@ PYTEST_ARGS ?=
 # apt-get needs root; use sudo where we are not root and it is there.
 SUDO := $(shell if [ "$$(id -u)" != "0" ] && command -v sudo >/dev/null 2>&1; then echo sudo; fi)
 
-.PHONY: demo test test-slow bench lint format setup system-deps clean
+.PHONY: demo test test-slow bench lint format setup system-deps clean experiments experiments-ci
 
 demo: setup
 	$(VENV)/bin/drake-place demo $(ARGS)
@@ -23,6 +23,29 @@ test: setup browser-deps
 
 test-slow: setup
 	$(PY) -m pytest -m "slow" $(PYTEST_ARGS)
+
+# The paper's robot experiments in full (hours on 2 cores; resumable, records in out/experiments).
+experiments: setup
+	$(VENV)/bin/drake-place experiment table3 --json out/experiments/table3.json \
+	  --markdown out/experiments/table3.md
+	$(VENV)/bin/drake-place experiment table7 --json out/experiments/table7.json \
+	  --markdown out/experiments/table7.md
+	$(VENV)/bin/drake-place experiment loading --json out/experiments/loading.json \
+	  --markdown out/experiments/loading.md
+
+# Their 1-trial CI version: 3 cells of Table III (NENO models trained on the small table3_ci
+# spec), 2 Table VII scenes and the 6 loading tasks on their first objects.
+CI_OUT := out/ci
+experiments-ci: setup
+	$(VENV)/bin/drake-place experiment table3 --trials 1 --no-progress \
+	  --cells plate@rack1,martini@stemware,bowl@flat --dataset table3_ci \
+	  --records $(CI_OUT)/table3.jsonl --json $(CI_OUT)/table3.json --markdown $(CI_OUT)/table3.md
+	$(VENV)/bin/drake-place experiment table7 --no-progress --scenes office_2,apt_2 \
+	  --max-objects 6 --records $(CI_OUT)/table7.jsonl --json $(CI_OUT)/table7.json \
+	  --markdown $(CI_OUT)/table7.md
+	$(VENV)/bin/drake-place experiment loading --no-progress --max-objects 3 \
+	  --records $(CI_OUT)/loading.jsonl --json $(CI_OUT)/loading.json \
+	  --markdown $(CI_OUT)/loading.md
 
 bench: setup
 	$(PY) -m benchmarks.run $(ARGS)

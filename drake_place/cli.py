@@ -32,6 +32,7 @@ COMMANDS = [
     "drake_place.commands.place",
     "drake_place.commands.solve",
     "drake_place.commands.run",
+    "drake_place.commands.experiment",
 ]
 # The loggers `--verbose` turns to INFO.
 OUR_LOGGERS = ("drake_place", "station", "optimization")

@@ -217,6 +217,10 @@ class PipelineDiagram:
     seconds: dict[str, float] = field(default_factory=dict)
 
 
+def _settings(motion_settings) -> dict:
+    return {} if motion_settings is None else {"settings": motion_settings}
+
+
 def BuildPipeline(
     scenario: Scenario,
     model,
@@ -233,10 +237,12 @@ def BuildPipeline(
     package_xmls: Sequence = (),
     verify: VerificationConfig | None = DEFAULT_VERIFICATION,
     known_models: bool = False,
+    motion_settings=None,
 ) -> PipelineDiagram:
     """Builds the one-diagram pipeline for `scenario` (not modified); `verify` None skips
     the PlacementVerifier; `known_models` scores the station's models registered to what
-    was perceived (perception.known_models) instead of the perceived clouds."""
+    was perceived (perception.known_models) instead of the perceived clouds;
+    `motion_settings` (station.control.controller.MotionSettings) tune the controller."""
     from station.control.controller import PickAndPlaceController
     from station.control.diagram import ConnectController
 
@@ -291,7 +297,9 @@ def BuildPipeline(
     heights = {name: float(X[2, 3]) for name, X in X_WM.items()}
     to_tasks = builder.AddSystem(PlanToTasks(alternatives, heights))
     to_tasks.set_name("plan_to_tasks")
-    controller = builder.AddSystem(PickAndPlaceController(scenario, [], seed=seed))
+    controller = builder.AddSystem(
+        PickAndPlaceController(scenario, [], seed=seed, **_settings(motion_settings))
+    )
     controller.set_name("pick_and_place_controller")
     segments = perception.GetOutputPort("segments")
     builder.Connect(segments, scorer.GetInputPort("object_clouds"))

@@ -94,6 +94,7 @@ class ScenarioPlan:
     ranked: RankedPlacements
     seconds: dict[str, float] = field(default_factory=dict)
     missing: tuple[str, ...] = ()
+    objects: tuple = ()  # scoring.scene_candidates.ObjectCloud of every perceived object.
 
 
 def PlanScenario(
@@ -147,4 +148,4 @@ def PlanScenario(
     start = time.perf_counter()
     plan = SolveRanked(scored.ranked, solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)
     seconds["program"] = time.perf_counter() - start
-    return ScenarioPlan(plan, scored.ranked, seconds, tuple(perception.missing))
+    return ScenarioPlan(plan, scored.ranked, seconds, tuple(perception.missing), tuple(objects))

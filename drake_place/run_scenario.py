@@ -12,7 +12,7 @@ from pathlib import Path
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from drake_place.pipeline import BuildPipeline, PipelineDiagram
+from drake_place.pipeline import DEFAULT_VERIFICATION, BuildPipeline, PipelineDiagram
 from optimization.plan import Plan
 
 
@@ -25,6 +25,9 @@ class RunResult:
     timings: dict[str, float] = field(default_factory=dict)
     unplaced: tuple[str, ...] = ()
     pipeline: PipelineDiagram | None = None
+    # Per object: perceived (a segment of its own), its scored direct candidates, and those
+    # left after verification (what failure classification needs).
+    candidates: dict[str, dict] = field(default_factory=dict)
 
     def Summary(self) -> dict:
         """The JSON summary: objects (name, base, stable, preferred, correct, ...), timings."""
@@ -40,11 +43,12 @@ class RunResult:
                     "correct": r.correct,
                 }
                 | {k: v for k, v in row.items() if k not in ("name", "base")}
+                | {"candidates": self.candidates.get(r.name, {})}
             )
         for name in self.unplaced:
             objects.append(
                 {"name": name, "base": "", "stable": False, "preferred": False, "correct": False}
-                | {"status": "unplaced"}
+                | {"status": "unplaced", "candidates": self.candidates.get(name, {})}
             )
         return {"objects": objects, "timings": self.timings}
 
@@ -63,12 +67,15 @@ def RunScenario(
     diagram_file: Path | None = None,
     step=None,
     known_models: bool = False,
+    verify=DEFAULT_VERIFICATION,
+    motion_settings=None,
 ) -> RunResult:
     """Perceives, scores, plans and executes `scenario`; returns the plan and the records.
     With `meshcat` the execution is recorded there. `diagram_file` receives the diagram's
     Graphviz. `step` (visualization.StepThrough or None) pauses after each stage. With
     `known_models` the scorer works on the station's models registered to the perceived clouds
-    (the paper's known-model mode; perception.known_models)."""
+    (the paper's known-model mode; perception.known_models). `verify` (VerificationConfig or
+    None) configures the PlacementVerifier, `motion_settings` the controller."""
     from station.builder import StopPerceptionRendering
     from station.control.placement_outcome import MeasureOutcome
 
@@ -83,6 +90,8 @@ def RunScenario(
         seed=seed,
         source=source,
         known_models=known_models,
+        verify=verify,
+        motion_settings=motion_settings,
     )
     timings["build_s"] = time.perf_counter() - start
     if diagram_file is not None:
@@ -96,6 +105,7 @@ def RunScenario(
     plan = diagram.GetOutputPort("plan").Eval(context)
     diagram.GetOutputPort("tasks").Eval(context)  # Cached for the TaskLatch's initialisation.
     timings["perceive_score_plan_s"] = time.perf_counter() - start
+    candidates = CandidateCounts(diagram, context)
     timings.update({f"scoring_{k}_s": v for k, v in pipeline.scorer.last_seconds.items()})
     if pipeline.verifier is not None:
         timings["verify_s"] = pipeline.verifier.last_report.seconds.get("total", 0.0)
@@ -133,4 +143,21 @@ def RunScenario(
         meshcat.PublishRecording()
     logs = diagram.GetOutputPort("task_logs").Eval(context)
     records = MeasureOutcome(pipeline, tasks, logs, poses_before, context)
-    return RunResult(plan, records, timings, tuple(plan.unplaced), pipeline)
+    return RunResult(plan, records, timings, tuple(plan.unplaced), pipeline, candidates)
+
+
+def CandidateCounts(diagram, context) -> dict[str, dict]:
+    """Per object of the scenario's segments: {perceived, scored, verified} (direct
+    candidates of the scorer and of the verifier)."""
+    from drake_place.perception.segmentation import OBJECT
+
+    segments = diagram.GetOutputPort("segments").Eval(context).segments
+    perceived = {s.name for s in segments if s.kind == OBJECT}
+    counts: dict[str, dict] = {}
+    for port, key in (("ranked_placements", "scored"), ("verified_placements", "verified")):
+        problem = diagram.GetOutputPort(port).Eval(context).problem
+        names = [o.name for o in problem.objects]
+        rows = problem.direct.object_index
+        for i, name in enumerate(names):
+            counts.setdefault(name, {"perceived": name in perceived})[key] = int((rows == i).sum())
+    return counts

@@ -73,9 +73,10 @@ class SceneSpec:
     robot_xy: tuple[float, float] = (0.0, 0.0)
     seed: int = 0
     extra: dict = field(default_factory=dict)
-    # Where each pile goes on the first staging table ((x, y) in its frame, m), instead of
-    # shelf-packing (for scenes whose objects must all be within a fixed arm's reach).
-    pile_spots: tuple[tuple[float, float], ...] | None = None
+    # Where each pile goes on the first staging table ((x, y) in its frame, m, and optionally
+    # its yaw, degrees), instead of shelf-packing (for scenes whose objects must all be within
+    # a fixed arm's reach).
+    pile_spots: tuple[tuple[float, ...], ...] | None = None
     # Most objects of one category in a pile at the start (1: none piled).
     max_pile_height: int = 4
     # Plates that start standing in a plate stand instead of on the staging table.
@@ -260,7 +261,7 @@ def build_scenario(spec: SceneSpec, library: Library) -> dict:
             raise ValueError(
                 f"scene {spec.name}: {len(spec.pile_spots)} pile_spots for {len(piles)} piles"
             )
-        layout = [[(x, y, 0.0) for x, y in spec.pile_spots]]
+        layout = [[(s[0], s[1], s[2] if len(s) > 2 else 0.0) for s in spec.pile_spots]]
     if len(layout) > len(spec.staging):
         raise ValueError(
             f"scene {spec.name}: objects need {len(layout)} staging tables, "

@@ -30,8 +30,9 @@ AREAS = REPO / "station/models/areas"
 OBJECTS = REPO / "station/models/objects"
 # Commands that produce a result, and their options that must exist.
 RESULT_COMMANDS = ["scenarios", "assets", "perceive", "train", "evaluate", "place", "solve",
-                   "demo", "run"]  # fmt: skip
-RANDOM_COMMANDS = ["perceive", "train", "evaluate", "place", "solve", "demo", "run"]
+                   "demo", "run", "experiment"]  # fmt: skip
+RANDOM_COMMANDS = ["perceive", "train", "evaluate", "place", "solve", "demo", "run",
+                   "experiment"]  # fmt: skip
 
 
 def _drake_place(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:

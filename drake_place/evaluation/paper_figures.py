@@ -464,3 +464,85 @@ TABLE6: dict[str, dict[str, Figure]] = {
 def Lookup(table: dict, row, column: str) -> Figure:
     """The paper's figure of (row, column), or all-None."""
     return dict(table.get(row, {}).get(column, NONE))
+
+
+# Table III (Sec. VI-F): "Robotic experiments ... 10 trials each are performed for each
+# object-placing area pair." Columns: plate (rack1, rack3, flat), martini (rack1, rack3, flat,
+# stemware holder), bowl (rack1, rack3, flat), Average. Only the "with object models" half of
+# the OCR is legible; of the "without object models" half, the caption gives the NENO average:
+# "a success-rate of 82% (72% when also considering semantically correct orientations) when the
+# object has not been seen by the robot before in any form". Keys: our cell names
+# ("plate@rack1") and "average"; metrics R0, stable (P_stability, %), preferred (P_pref, %).
+TABLE3_CELLS = (
+    "plate@rack1",
+    "plate@rack3",
+    "plate@flat",
+    "martini@rack1",
+    "martini@rack3",
+    "martini@flat",
+    "martini@stemware",
+    "bowl@rack1",
+    "bowl@rack3",
+    "bowl@flat",
+    "average",
+)
+
+
+def _t3(r0, stable, preferred) -> dict[str, dict]:
+    return {
+        cell: {"R0": a, "stable": b, "preferred": c}
+        for cell, a, b, c in zip(TABLE3_CELLS, r0, stable, preferred, strict=True)
+    }
+
+
+_NO_R0 = [None] * 11
+TABLE3: dict[tuple[str, str], dict[str, dict]] = {
+    # fmt: off
+    ("SESO", "known"): _t3(
+        [1.0] * 11,
+        [100, 100, 100, 100, 100, 100, 80, 100, 100, 100, 98],
+        [100, 100, 100, 100, 100, 100, 80, 100, 100, 100, 98],
+    ),
+    ("NENO", "known"): _t3(
+        [1.8, 2.2, 1.0, 2.4, 1.4, 1.0, 1.2, 3.4, 3.0, 1.8, 1.9],
+        [100, 100, 100, 80, 100, 80, 100, 100, 100, 100, 96],
+        [100, 100, 100, 60, 100, 80, 100, 80, 100, 100, 92],
+    ),
+    ("NENO", "raw"): _t3(_NO_R0, [None] * 10 + [82], [None] * 10 + [72]),
+    # fmt: on
+}
+
+
+def Table3Figure(model: str, mode: str, cell: str) -> dict:
+    """The paper's {R0, stable, preferred} of a Table III cell (all None where illegible)."""
+    return dict(
+        TABLE3.get((model, mode), {}).get(cell, {"R0": None, "stable": None, "preferred": None})
+    )
+
+
+# Table VII (Sec. VIII-E): "End-to-end test results ... St: % of stable placements, Co: % of
+# semantically correct placements, Sc: average score (0 to 5) over areas", by two human raters.
+# Scenes office-1 (7 areas, 29 objects), office-2 (4, 29), office-3 (5, 29), apt-1 (13, 51),
+# apt-2 (8, 50), then Average. The OCR drops the decimal points of the scores ("24" is 2.4);
+# the vertical baseline's apt-2 score reads "3" and is left out (None) as illegible.
+TABLE7_SCENES = ("office_1", "office_2", "office_3", "apt_1", "apt_2", "average")
+_TABLE7_ROWS = {
+    # fmt: off
+    "vertical": [36, 60, 2.4, 33, 52, 2.4, 52, 39, 2.8, 38, 41, 1.9, 46, 39, None, 39, 39, 2.4],
+    "horizontal": [50, 62, 2.9, 57, 52, 2.7, 69, 60, 3.4, 54, 50, 2.5, 60, 53, 2.7, 57, 58, 2.7],
+    "prior": [45, 52, 2.4, 64, 59, 2.8, 69, 60, 3.5, 44, 43, 2.3, 61, 55, 2.7, 55, 53, 2.7],
+    "ours": [78, 79, 4.4, 83, 88, 4.9, 90, 81, 4.5, 81, 80, 3.8, 80, 71, 4.2, 83, 82, 4.4],
+    # fmt: on
+}
+TABLE7: dict[str, dict[str, dict]] = {
+    method: {
+        scene: {"stable": v[3 * i], "correct": v[3 * i + 1], "score": v[3 * i + 2]}
+        for i, scene in enumerate(TABLE7_SCENES)
+    }
+    for method, v in _TABLE7_ROWS.items()
+}
+
+
+def Table7Figure(method: str, scene: str) -> dict:
+    """The paper's {stable, correct, score} of a Table VII scene (all None if it has none)."""
+    return dict(TABLE7.get(method, {}).get(scene, {"stable": None, "correct": None, "score": None}))

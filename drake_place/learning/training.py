@@ -47,6 +47,10 @@ class TrainingOptions:
     semantic_kernel: str = DEFAULT_SEMANTIC_KERNEL  # Kernel of the semantic SVM.
     semantic_C: float = DEFAULT_SEMANTIC_C  # Slack penalty of the semantic SVM.
     semantic_class_weight: str | None = "balanced"  # Few pairs are correct: balance them.
+    # Held out of the stability training (NENO): every pair whose object is of one of these
+    # categories, or whose area is one of these area models.
+    held_out_categories: tuple[str, ...] = ()
+    held_out_areas: tuple[str, ...] = ()
 
 
 @dataclass
@@ -100,8 +104,22 @@ def ResolveDataset(
     return out
 
 
-def _Pairs(manifest: dict) -> list[str]:
-    return [f"{p['object']}/{p['area']}" for p in manifest["pairs"]]
+def _Pairs(manifest: dict, pair_ids=None) -> list[str]:
+    pairs = manifest["pairs"]
+    ids = range(len(pairs)) if pair_ids is None else sorted(int(i) for i in pair_ids)
+    return [f"{pairs[i]['object']}/{pairs[i]['area']}" for i in ids]
+
+
+def HeldOutRows(arrays: dict, manifest: dict, options: TrainingOptions) -> np.ndarray:
+    """The rows whose pair has neither a held-out category nor a held-out area."""
+    category_of = dict(zip(manifest["objects"], manifest["categories"], strict=True))
+    held_out_pairs = [
+        i
+        for i, p in enumerate(manifest["pairs"])
+        if category_of[p["object"]] in options.held_out_categories
+        or p["area"] in options.held_out_areas
+    ]
+    return ~np.isin(arrays["pair_id"], held_out_pairs)
 
 
 def TrainPlacementModel(
@@ -134,6 +152,9 @@ def TrainPlacementModel(
     rows = np.ones(len(arrays["label"]), dtype=bool)
     if options.rows == "train":
         rows = arrays["half"] == 0
+    rows &= HeldOutRows(arrays, manifest, options)
+    if not rows.any():
+        raise TrainingError(f"{stability_dir}: no rows left once the held-out pairs are removed")
     X, y, tasks = arrays["features"][rows], arrays["label"][rows], arrays["pair_id"][rows]
     steps.update()
     # Fit the stability model.
@@ -168,7 +189,7 @@ def TrainPlacementModel(
             "name": manifest["spec"]["name"],
             "spec_digest": manifest["spec_digest"],
             "rows": int(len(y)),
-            "tasks": _Pairs(manifest),
+            "tasks": _Pairs(manifest, np.unique(tasks)),
         },
     }
     model = PlacementModel(

@@ -24,6 +24,7 @@ Frames: W world, G gripper frame, O object body frame.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -95,9 +96,23 @@ class MotionSettings:
     replan_with_measured_grasp: bool = True  # Re-plan the place from the in-hand pose.
     settled_speed_m_per_s: float = 0.005  # An object slower than this is at rest.
     max_settle_wait_s: float = 2.0  # Longest wait for an object to come to rest before picking.
+    # Grasp imprecision (the robot trials'): every grasp of a task is shifted by one random
+    # offset, uniform in +-grasp_offset_m along each axis of G but the closing one (seeded by
+    # the controller's seed).
+    grasp_offset_m: float = 0.0
 
 
 DEFAULT_MOTION_SETTINGS = MotionSettings()
+
+
+def OffsetGrasp(grasp: Grasp, offset_G: np.ndarray) -> Grasp:
+    """`grasp` with its gripper frame G shifted by `offset_G` (m, in G), the component along
+    the closing axis left out (the closing fingers centre the object along it anyway)."""
+    d = np.array(offset_G, dtype=float)
+    d[grasp.closing_axis] = 0.0
+    return dataclasses.replace(grasp, X_OG=grasp.X_OG.multiply(RigidTransform(d)))
+
+
 _PIVOT_STEPS = 18  # IK points along a pivot (5 degrees apart for a quarter turn).
 
 
@@ -436,6 +451,10 @@ class PickAndPlaceController(LeafSystem):
         name = task.object_name
         X_WO_start = scene.X_WO(name)
         grasps = GraspCandidates(self._assets[name], self._hand_kind)
+        if self._settings.grasp_offset_m > 0.0:
+            offset_G = self._rng.uniform(-1.0, 1.0, 3) * self._settings.grasp_offset_m
+            grasps = [OffsetGrasp(g, offset_G) for g in grasps]
+            log.grasp_offset_m = [float(v) for v in offset_G]
         segments: list[_Segment] | None = None
         for k, placement in enumerate(task.placements):
             self._sync(q_plant)

@@ -64,5 +64,7 @@ class TaskLog:
     t_grasped: float = -1.0
     t_released: float = -1.0
     t_done: float = -1.0
+    # The random grasp offset (m, in G) of MotionSettings.grasp_offset_m, if any.
+    grasp_offset_m: list | None = None
     # The object's pose in the gripper measured after the lift (4x4 as nested lists), or None.
     X_GO_measured: list | None = None

@@ -1,0 +1,260 @@
+"""`drake-place experiment table7` and `experiment loading`: the end-to-end scenes of Table VII
+and the multi-object loading tasks (Fig. 10, 12, 13), run (resumably) and tabulated.
+
+Each (scene, trial) is perceived and scored once; every method's plan of it is judged
+(`scene_layouts.PlanAndJudge`) and recorded as one JSON line (`robot_trials.TrialRecords`), so
+an interrupted experiment resumes with the next scene. Trial k has seed `seed + k` (Kinect
+noise, sampling, the baselines' random areas). The loading tasks can instead be carried out by
+the arm (`execute`): one `RunScenario` per task, its objects' outcomes measured after the run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from drake_place.evaluation.robot_trials import ClassifyFailure, TrialRecords
+from drake_place.evaluation.scene_layouts import (
+    METHODS,
+    RUBRIC,
+    LimitObjects,
+    Percentages,
+    PlanAndJudge,
+    RubricScore,
+)
+
+TABLE7_SCENES = ("office_1", "office_2", "office_3", "apt_1", "apt_2")
+LOADING_TASKS = (
+    "dish_rack_loading",
+    "small_table",
+    "closet_rod",
+    "bookshelf",
+    "fridge",
+    "room_arrangement",
+)
+# What the paper reports of each loading task (they are figures, not tables).
+LOADING_PAPER = {
+    "dish_rack_loading": "Fig. 10 left, 13: 16 plates vertically in the rack; on the robot, "
+    "less than 5 % of 80 placements (5 attempts) failed",
+    "small_table": "Fig. 10 middle: 17 objects stacked on a small table; the two top-most "
+    "plates in a wrong configuration",
+    "closet_rod": "Fig. 10 right: hangers aligned on the rod; the right-most one off the rod",
+    "bookshelf": "Fig. 12 top: items arranged on the bookshelf by POLAR",
+    "fridge": "Fig. 12 bottom: items put into the fridge by POLAR",
+    "room_arrangement": "Fig. 13: 14 objects arranged in a room by POLAR (bookshelf, fridge, "
+    "recycle bin, whiteboard)",
+}
+
+
+@dataclass
+class SceneConfig:
+    scenes: Sequence[str]
+    methods: Sequence[str] = METHODS
+    trials: int = 1
+    seed: int = 0
+    max_objects: int | None = None
+    records: Path = Path("out/experiments/table7.jsonl")
+    model: Path | None = None
+    execute: bool = False  # Loading only: carry the plan out with the arm.
+    progress: bool = True
+
+
+def _Id(scene: str, method: str, trial: int, max_objects: int | None, execute: bool) -> str:
+    limited = "" if max_objects is None else f"[:{max_objects}]"
+    return f"{scene}{limited}/{method}{'/executed' if execute else ''}/{trial}"
+
+
+def _Load(scene: str, max_objects: int | None):
+    from drake_place.scene_view import LoadUserScenario
+
+    scenario, source = LoadUserScenario(scene)
+    return LimitObjects(scenario, max_objects), source
+
+
+def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
+    """The records of every (scene, method, trial) asked for, running those missing."""
+    from tqdm import tqdm
+
+    from drake_place.scoring.model_loading import LoadPlacementModelForUser
+
+    model = LoadPlacementModelForUser(config.model)
+    records = TrialRecords(config.records)
+    wanted = []
+    jobs = []
+    for scene in config.scenes:
+        for trial in range(config.trials):
+            ids = {
+                m: _Id(scene, m, trial, config.max_objects, config.execute) for m in config.methods
+            }
+            wanted += ids.values()
+            if any(i not in records.records for i in ids.values()):
+                jobs.append((scene, trial, ids))
+    bar = tqdm(jobs, desc=f"{experiment} scenes", unit="scene", disable=not config.progress)
+    for scene, trial, ids in bar:
+        bar.set_postfix_str(f"{scene} trial {trial}")
+        scenario, source = _Load(scene, config.max_objects)
+        seed = config.seed + trial
+        scenario.random_seed = seed
+        if config.execute:
+            results = {"ours": ExecuteScene(scenario, model, seed, source)}
+        else:
+            results = PlanAndJudge(
+                scenario, model, list(config.methods), seed, source=source, progress=False
+            )
+        for method, result in results.items():
+            records.Append(
+                {
+                    "id": ids[method],
+                    "experiment": experiment,
+                    "scene": scene,
+                    "method": method,
+                    "trial": trial,
+                    "seed": seed,
+                    "max_objects": config.max_objects,
+                    "executed": config.execute,
+                    "num_objects": len(scenario.objects),
+                    "num_areas": len(scenario.area_kinds),
+                    **result,
+                }
+            )
+    return [records.records[i] for i in wanted if i in records.records]
+
+
+def ExecuteScene(scenario, model, seed: int, source: str) -> dict:
+    """Runs the scene with the arm; the same fields as PlanAndJudge's, from the run's
+    outcomes, plus each object's failure class."""
+    from drake_place.run_scenario import RunScenario
+
+    result = RunScenario(scenario, model, seed=seed, source=source)
+    summary = result.Summary()
+    judged = []
+    for o in summary["objects"]:
+        judged.append(
+            {
+                "name": o["name"],
+                "category": o.get("category", ""),
+                "base": o.get("base", ""),
+                "area": o.get("area_kind", ""),  # The run records kinds: grouped by kind.
+                "area_kind": o.get("area_kind", ""),
+                "placed": o.get("status") == "placed",
+                "stable": bool(o["stable"]),
+                "correct": bool(o["correct"]),
+                "preferred": bool(o["stable"] and o["preferred"]),
+                "status": o.get("status"),
+                "failure": ClassifyFailure(o, o.get("candidates", {}), []),
+            }
+        )
+    score, per_area = RubricScore(judged)
+    return {
+        "objects": judged,
+        **Percentages(judged),
+        "score": score,
+        "area_scores": per_area,
+        "unplaced": [j["name"] for j in judged if not j["placed"]],
+        "seconds": summary["timings"],
+    }
+
+
+def _Mean(values) -> float | None:
+    values = [v for v in values if v is not None]
+    return float(np.mean(values)) if values else None
+
+
+def SceneRows(records: Sequence[dict], table: str, paper_of) -> list[dict]:
+    """Per method and scene (trials averaged), then the method's `average` over scenes."""
+    rows = []
+    methods = list(dict.fromkeys(r["method"] for r in records))
+    for method in methods:
+        scene_rows = []
+        for scene in dict.fromkeys(r["scene"] for r in records if r["method"] == method):
+            mine = [r for r in records if r["method"] == method and r["scene"] == scene]
+            failures: dict[str, int] = {}
+            for r in mine:
+                for o in r["objects"]:
+                    if o.get("failure"):
+                        failures[o["failure"]] = failures.get(o["failure"], 0) + 1
+            scene_rows.append(
+                {
+                    "table": table,
+                    "scene": scene,
+                    "method": method,
+                    "trials": len(mine),
+                    "objects": mine[0]["num_objects"],
+                    "areas": mine[0]["num_areas"],
+                    "stable": _Mean(r["stable"] for r in mine),
+                    "correct": _Mean(r["correct"] for r in mine),
+                    "preferred": _Mean(r["preferred"] for r in mine),
+                    "score": _Mean(r["score"] for r in mine),
+                    "unplaced": _Mean(len(r["unplaced"]) for r in mine),
+                    "failures": failures,
+                    "paper": paper_of(method, scene),
+                }
+            )
+        rows += scene_rows
+        rows.append(
+            {
+                "table": table,
+                "scene": "average",
+                "method": method,
+                "trials": sum(r["trials"] for r in scene_rows),
+                "stable": _Mean(r["stable"] for r in scene_rows),
+                "correct": _Mean(r["correct"] for r in scene_rows),
+                "preferred": _Mean(r["preferred"] for r in scene_rows),
+                "score": _Mean(r["score"] for r in scene_rows),
+                "paper": paper_of(method, "average"),
+            }
+        )
+    return rows
+
+
+def LoadingFigure(method: str, scene: str) -> dict:
+    return {"figure": LOADING_PAPER.get(scene)}
+
+
+def _fmt(value, spec: str) -> str:
+    return "–" if value is None else format(value, spec)
+
+
+def SceneMarkdown(title: str, rows: Sequence[dict], notes: Sequence[str]) -> str:
+    """The page: one table of scenes x methods (St, Co, Sc; the paper's in brackets)."""
+    lines = [f"# {title}", ""]
+    has_paper = any("stable" in r["paper"] for r in rows)
+    lines.append("| scene | method | St % | Co % | pref % | Sc (0-5) | unplaced |")
+    lines.append("|---|---|---|---|---|---|---|")
+    for r in rows:
+        p = r["paper"]
+
+        def both(key: str, spec: str, r=r, p=p) -> str:
+            mine = _fmt(r.get(key), spec)
+            return f"{mine} ({_fmt(p.get(key), spec)})" if has_paper and key in p else mine
+
+        lines.append(
+            f"| {r['scene']} | {r['method']} | {both('stable', '.0f')} | "
+            f"{both('correct', '.0f')} | {_fmt(r.get('preferred'), '.0f')} | "
+            f"{both('score', '.1f')} | {_fmt(r.get('unplaced'), '.1f')} |"
+        )
+    figures = [r for r in rows if r["paper"].get("figure")]
+    if figures:
+        lines += ["", "## The paper's figures", ""]
+        lines += [f"- {r['scene']}: {r['paper']['figure']}" for r in figures]
+    lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
+    return "\n".join(lines) + "\n"
+
+
+SCENE_NOTES = [
+    "All methods place the same perceived clouds (simulated Kinects) and the same sampled "
+    "candidates; the baselines choose each object's area at random (seeded) and use no "
+    "stacking, as in the paper.",
+    "Judged in simulation, not by human raters: every planned object is released at its "
+    "planned pose and the layout is simulated for 2 s. St: still, within 3 cm and 15 degrees "
+    "of the plan, touching its base. Co: the preference table grades the object's category "
+    "'good' or better on the area its pile stands on. pref: within 15 degrees of a preferred "
+    "orientation there.",
+    f"Sc (automatic rubric): {RUBRIC}.",
+    "Unplaced objects (left out by the placement program, or not seen by the Kinects) count "
+    "as neither stable nor correct.",
+    "Averages are the mean over the scenes (the paper's Average column).",
+]

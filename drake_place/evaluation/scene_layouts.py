@@ -1,0 +1,235 @@
+"""Placing many objects in a scene (Table VII, Sec. VIII-E; the loading tasks, Fig. 10, 12, 13):
+plans by our method and by the paper's baselines, judged in simulation.
+
+Methods, all on the same perceived clouds and the same sampled candidates:
+- `ours`: the learnt scores (stability + semantic preference) and the placement program.
+- `vertical`, `horizontal`: "objects were placed vertically, horizontally" (baselines.
+  VerticalScores / HorizontalScores);
+- `prior`: "according to configuration priors (e.g., flat surface prefers horizontal placing
+  while dish-racks and holders prefer vertical placing)": vertical on the kinds in
+  VERTICAL_PRIOR_KINDS, horizontal elsewhere.
+"As no semantic cues were used in the baselines, placing areas were chosen randomly": each
+object gets one area drawn (seeded) among those it has candidates on, no stacking; ties between
+equal baseline scores are broken at random (seeded), and the placement program keeps the
+footprints apart.
+
+Judging (the paper asked two human raters; here everything is computed):
+- stable: `station.layout_settling.SettleLayout`: all placed objects released together at their
+  planned poses; still after 2 s, within 3 cm and 15 degrees of the plan, touching its base.
+- correct: the library's preference table grades the object's category on the kind of area its
+  pile stands on 'good' or better (`Library.is_semantically_correct`).
+- preferred: within 15 degrees of a preferred orientation for that kind.
+- score (0-5), RUBRIC: per area, 5 x the mean over the objects that ended up on it of
+  (0.5 if stable + 0.3 if correct + 0.2 if preferred); the scene's score is the mean over the
+  areas that received objects, with the objects left unplaced as one more group scoring 0.
+Objects left unplaced count as neither stable nor correct.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from drake_place.evaluation.baselines import HorizontalScores, VerticalScores
+
+METHODS = ("vertical", "horizontal", "prior", "ours")
+VERTICAL_PRIOR_KINDS = frozenset(
+    {"dish_rack", "stemware_holder", "pen_holder", "hook", "hanging_rod", "utensil_organizer"}
+)
+RUBRIC = (
+    "per area, 5 x mean over its objects of (0.5 stable + 0.3 semantically correct + 0.2 "
+    "preferred orientation); scene = mean over areas that received objects, unplaced objects "
+    "forming one more group scoring 0"
+)
+STABLE_POINTS, CORRECT_POINTS, PREFERRED_POINTS = 0.5, 0.3, 0.2
+
+
+def BaselineRanked(ranked, objects, area_kinds: dict[str, str], method: str, seed: int):
+    """The RankedPlacements of a baseline: each object's candidates on one random area, scored
+    by the baseline (plus a random tie-break below 1e-3), no stacked candidates."""
+    from optimization.placement_problem import StackedCandidates
+    from optimization.ranked_placements import RankedPlacements
+
+    if method not in ("vertical", "horizontal", "prior"):
+        raise ValueError(f"method {method!r}: expected vertical, horizontal or prior")
+    rng = np.random.default_rng(seed)
+    problem = ranked.problem
+    direct = problem.direct
+    points = {o.name: o.cloud_O.xyz for o in objects}
+    area_names = [a.name for a in problem.areas]
+    keep, scores = [], []
+    for i, obj in enumerate(problem.objects):
+        rows = np.flatnonzero(direct.object_index == i)
+        if len(rows) == 0:
+            continue
+        area = rng.choice(np.unique(direct.area_index[rows]))
+        rows = rows[direct.area_index[rows] == area]
+        R_WO = ranked.X_WO_direct[rows][:, :3, :3]
+        vertical = VerticalScores(R_WO, points[obj.name])
+        if method == "vertical":
+            score = vertical
+        elif method == "horizontal":
+            score = 1.0 - vertical
+        else:
+            kind = area_kinds.get(area_names[area], "")
+            score = (
+                vertical
+                if kind in VERTICAL_PRIOR_KINDS
+                else HorizontalScores(R_WO, points[obj.name])
+            )
+        keep.append(rows)
+        scores.append(score + rng.uniform(0.0, 1e-3, len(rows)))
+    keep = np.concatenate(keep) if keep else np.zeros(0, dtype=int)
+    score = np.concatenate(scores) if scores else np.zeros(0)
+    order = np.argsort(keep, kind="stable")
+    keep, score = keep[order], score[order]
+    subset = direct.Subset(keep)
+    subset = dataclasses.replace(subset, stability=score, preference=np.zeros(len(keep)))
+    problem = dataclasses.replace(problem, direct=subset, stacked=StackedCandidates.Empty())
+    return RankedPlacements(problem, ranked.X_WO_direct[keep], np.zeros((0, 4, 4)), ranked.X_OM)
+
+
+def AreaOfPile(base: str, bases: dict[str, str], area_kinds: dict[str, str]) -> str:
+    """The area a pile stands on, walking down from `base` ("" if none)."""
+    seen = set()
+    while base and base not in area_kinds and base not in seen:
+        seen.add(base)
+        base = bases.get(base, "")
+    return base if base in area_kinds else ""
+
+
+def JudgeLayout(scenario, plan) -> list[dict]:
+    """Every object of `scenario`: its planned base, the area its pile stands on, and whether
+    it is stable, correct and preferred once the plan is settled in simulation."""
+    from station.control.controller import ObjectAssets
+    from station.layout_settling import SettleLayout
+    from station.library import LoadLibrary
+
+    library = LoadLibrary()
+    area_kinds = dict(scenario.area_kinds)
+    assets = ObjectAssets(scenario)
+    unknown = [o.name for o in scenario.objects if o.name not in assets]
+    if unknown:
+        raise ValueError(f"JudgeLayout: {unknown} are not library objects (no preferences)")
+    poses = {p.object: np.asarray(p.X_WO) for p in plan.placements}
+    bases = {p.object: p.base for p in plan.placements}
+    settled = {s.name: s for s in SettleLayout(scenario, poses, bases)}
+    judged = []
+    for o in scenario.objects:
+        asset = assets[o.name]
+        s = settled.get(o.name)
+        area = AreaOfPile(bases.get(o.name, ""), bases, area_kinds)
+        kind = area_kinds.get(area, "")
+        stable = bool(s is not None and s.stable)
+        correct = bool(kind) and _correct(library, asset.category, kind)
+        preferred = bool(s is not None and kind and asset.is_preferred(s.final_X_WO[:3, :3], kind))
+        judged.append(
+            {
+                "name": o.name,
+                "category": asset.category,
+                "base": bases.get(o.name, ""),
+                "area": area,
+                "area_kind": kind,
+                "placed": s is not None,
+                "stable": stable,
+                "correct": correct,
+                "preferred": preferred,
+                "translation_m": None if s is None else _finite(s.translation_m),
+                "rotation_deg": None if s is None else _finite(s.rotation_deg),
+            }
+        )
+    return judged
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def _correct(library, category: str, kind: str) -> bool:
+    try:
+        return bool(library.is_semantically_correct(category, kind))
+    except KeyError:
+        return False
+
+
+def ObjectPoints(judged: dict) -> float:
+    """An object's rubric points (0..1)."""
+    return (
+        STABLE_POINTS * judged["stable"]
+        + CORRECT_POINTS * judged["correct"]
+        + PREFERRED_POINTS * judged["preferred"]
+    )
+
+
+def RubricScore(judged: Sequence[dict]) -> tuple[float, dict[str, float]]:
+    """(scene score 0-5, per-area scores) by RUBRIC."""
+    groups: dict[str, list[float]] = {}
+    for j in judged:
+        groups.setdefault(j["area"] if j["placed"] else "(unplaced)", []).append(
+            0.0 if not j["placed"] else ObjectPoints(j)
+        )
+    per_area = {a: 5.0 * float(np.mean(v)) for a, v in groups.items()}
+    return (float(np.mean(list(per_area.values()))) if per_area else 0.0), per_area
+
+
+def Percentages(judged: Sequence[dict]) -> dict[str, float]:
+    n = max(len(judged), 1)
+    return {
+        "stable": 100.0 * sum(j["stable"] for j in judged) / n,
+        "correct": 100.0 * sum(j["correct"] for j in judged) / n,
+        "preferred": 100.0 * sum(j["preferred"] for j in judged) / n,
+    }
+
+
+def LimitObjects(scenario, max_objects: int | None):
+    """A copy of `scenario` with its first `max_objects` objects only (None: all)."""
+    scenario = copy.deepcopy(scenario)
+    if max_objects is not None:
+        scenario.objects = list(scenario.objects)[:max_objects]
+    return scenario
+
+
+def PlanAndJudge(
+    scenario, model, methods: Sequence[str], seed: int, *, source: str, progress: bool = True
+) -> dict[str, dict]:
+    """Perceives and scores `scenario` once, then plans it by each method and judges the
+    layouts; per method: objects (judged), stable/correct/preferred %, score, per-area
+    scores, unplaced names and seconds."""
+    from drake_place.planning import PlanScenario, SolveRanked
+
+    start = time.perf_counter()
+    scene = PlanScenario(
+        scenario, model, allow_unplaced=True, seed=seed, source=source, progress=progress
+    )
+    shared_s = time.perf_counter() - start
+    out = {}
+    for method in methods:
+        start = time.perf_counter()
+        if method == "ours":
+            plan = scene.plan
+        else:
+            ranked = BaselineRanked(
+                scene.ranked, scene.objects, dict(scenario.area_kinds), method, seed
+            )
+            plan = SolveRanked(ranked, solver="lp", top_k=10, allow_unplaced=True)
+        plan_s = time.perf_counter() - start
+        start = time.perf_counter()
+        judged = JudgeLayout(scenario, plan)
+        score, per_area = RubricScore(judged)
+        out[method] = {
+            "objects": judged,
+            **Percentages(judged),
+            "score": score,
+            "area_scores": per_area,
+            "unplaced": [j["name"] for j in judged if not j["placed"]],
+            "seconds": {
+                "perceive_score": shared_s,
+                "plan": plan_s,
+                "judge": time.perf_counter() - start,
+            },
+        }
+    return out

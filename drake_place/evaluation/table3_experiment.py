@@ -1,0 +1,169 @@
+"""`drake-place experiment table3`: the robot trials of Table III, run (resumably) and tabulated.
+
+For every requested cell, learning scenario (SESO, NENO) and mode (known, raw), trials 0..N-1
+run one after another (`robot_trials.RunTrial`), each record appended to the JSON-lines file as
+it ends; trials already in the file are not run again. The rows are then computed from the
+records of the requested trials only.
+
+Models: SESO uses `seso_model` (the shipped model by default), which must have seen the cell's
+object category and area (`held_out_models.CheckSaw`; whether it saw the very pair is recorded).
+NENO trains one stability model per (category, area) from `dataset` with both held out
+(`held_out_models.HeldOutModel`, cached in `models_dir`), and refuses a cached model that saw
+either.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from drake_place.evaluation.held_out_models import CheckSaw, HeldOutModel
+from drake_place.evaluation.paper_figures import Table3Figure
+from drake_place.evaluation.robot_trials import (
+    DEFAULT_GRASP_OFFSET_M,
+    FAILURES,
+    MODELS,
+    MODES,
+    RunTrial,
+    Table3Rows,
+    TrialKey,
+    TrialRecords,
+)
+
+TITLE = "Table III: single-object robot trials (simulated PANDA, Kinect)"
+
+
+@dataclass
+class Table3Config:
+    cells: Sequence[str]
+    trials: int = 10
+    seed: int = 0
+    models: Sequence[str] = MODELS
+    modes: Sequence[str] = MODES
+    records: Path = Path("out/experiments/table3.jsonl")
+    dataset: Path | None = None  # The stability dataset NENO models are trained on.
+    seso_model: Path | None = None  # None: the shipped model.
+    models_dir: Path = Path("out/experiments/models")
+    grasp_offset_m: float = DEFAULT_GRASP_OFFSET_M
+    progress: bool = True
+    notes: list[str] = field(default_factory=list)
+
+
+def _Keys(config: Table3Config) -> list[TrialKey]:
+    return [
+        TrialKey(cell, model, mode, trial)
+        for model in config.models
+        for mode in config.modes
+        for cell in config.cells
+        for trial in range(config.trials)
+    ]
+
+
+def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
+    """(rows, records): runs the trials missing from `config.records`, then tabulates."""
+    from tqdm import tqdm
+
+    from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from station.trial_scenes import ParseCell
+
+    cells = [ParseCell(c) for c in config.cells]
+    records = TrialRecords(config.records)
+    keys = _Keys(config)
+    todo = [k for k in keys if k not in records]
+    seso_path = config.seso_model
+    seso = None
+    neno: dict[str, tuple] = {}
+    seen_pair: dict[str, bool] = {}
+    if "SESO" in config.models:
+        from drake_place.learning import DefaultModelPath
+
+        seso_path = Path(seso_path) if seso_path is not None else DefaultModelPath()
+        seso = LoadPlacementModelForUser(seso_path)
+        for cell in cells:
+            seen_pair[cell.name] = CheckSaw(seso, seso_path, cell.object_asset, cell.area_asset)
+    if "NENO" in config.models:
+        if config.dataset is None:
+            raise ValueError("NENO trials need a stability dataset to train held-out models on")
+        for cell in cells:
+            neno[cell.name] = HeldOutModel(
+                config.dataset,
+                cell.object_asset,
+                cell.area_asset,
+                config.models_dir,
+                seed=config.seed,
+                progress=config.progress,
+            )
+    bar = tqdm(todo, desc="table3 trials", unit="trial", disable=not config.progress)
+    for key in bar:
+        bar.set_postfix_str(key.Id())
+        if key.model == "SESO":
+            model, path = seso, seso_path
+        else:
+            model, path = neno[key.cell]
+        record = RunTrial(
+            key,
+            config.seed + key.trial,
+            model,
+            str(path),
+            grasp_offset_m=config.grasp_offset_m,
+        )
+        if key.model == "SESO":
+            record["seso_pair_in_training"] = seen_pair[key.cell]
+        records.Append(record)
+    mine = records.Of(keys)
+    rows = Table3Rows(mine, list(config.cells), Table3Figure)
+    return rows, mine
+
+
+def _fmt(value, spec: str) -> str:
+    return "–" if value is None else format(value, spec)
+
+
+def Table3Markdown(rows: Sequence[dict], records: Sequence[dict], notes: Sequence[str]) -> str:
+    """The page: per method a table of cells x (R0, P_stability, P_preference), ours beside the
+    paper's, then the failure classification."""
+    lines = [f"# {TITLE}", ""]
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    for method in methods:
+        of = [r for r in rows if r["method"] == method]
+        lines += [f"## {method}", ""]
+        lines.append("| cell | trials | R0 (paper) | P_stability % (paper) | P_pref % (paper) |")
+        lines.append("|---|---|---|---|---|")
+        for r in of:
+            p = r["paper"]
+            lines.append(
+                f"| {r['scene']} | {r['trials']} | {_fmt(r['R0'], '.1f')} ({_fmt(p['R0'], '.1f')}) "
+                f"| {_fmt(r['stable'], '.0f')} ({_fmt(p['stable'], '.0f')}) "
+                f"| {_fmt(r['preferred'], '.0f')} ({_fmt(p['preferred'], '.0f')}) |"
+            )
+        lines.append("")
+    lines += ["## Failures", "", "| method | " + " | ".join(FAILURES) + " |"]
+    lines.append("|---|" + "---|" * len(FAILURES))
+    for method in methods:
+        mine = [r for r in records if f"{r['model']} {r['mode']}" == method]
+        counts = [sum(r.get("failure") == f for r in mine) for f in FAILURES]
+        lines.append(f"| {method} | " + " | ".join(str(c) for c in counts) + " |")
+    lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
+    return "\n".join(lines) + "\n"
+
+
+TABLE3_NOTES = [
+    "Each trial: the simulated PANDA perceives the object and the designated area with its "
+    "Kinect, scores the placements, solves the placement program, and carries the object there. "
+    "A trial succeeds (P_stability) when the object is placed, still over the last second and "
+    "touching its area; P_pref also needs it within 15 degrees of its preferred orientation.",
+    "Randomised by the trial seed: the object's start (a shift of up to 2 cm and any yaw on "
+    "the desk; a plate stand shifted up to 1 cm), the Kinect depth noise, and a grasp offset of "
+    "up to 5 mm along the gripper's approach and sliding axes.",
+    "known: ICP to the object's model, the station's area models, and the simulated stability "
+    "test of the top placements before executing (the next one when one fails); R0 is the rank "
+    "of the first predicted placement that passed. raw: the raw clouds, no stability test.",
+    "SESO uses the shipped model (trained on every pair of the single-object dataset); "
+    "martini@rack1 is not one of its pairs (it saw martini glasses and the spike rack, not "
+    "together). NENO models are trained by the experiment without the object's category and "
+    "without the area.",
+    "The paper's 'without object models' half of Table III is illegible in our copy; its "
+    "caption gives the NENO average (82 % stable, 72 % preferred), shown on that row.",
+    "Averages are the mean of the cells' figures (the paper's Average column).",
+]
