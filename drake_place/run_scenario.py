@@ -45,10 +45,16 @@ class RunResult:
                 | {k: v for k, v in row.items() if k not in ("name", "base")}
                 | {"candidates": self.candidates.get(r.name, {})}
             )
-        for name in self.unplaced:
+        # Unplaced: left out by the program, or never perceived (so never in the problem).
+        named = {o["name"] for o in objects}
+        rest = list(self.unplaced)
+        if self.pipeline is not None:
+            rest += [n for n in self.pipeline.station.object_names if n not in self.unplaced]
+        for name in dict.fromkeys(n for n in rest if n not in named):
+            candidates = self.candidates.get(name, {"perceived": False, "scored": 0})
             objects.append(
                 {"name": name, "base": "", "stable": False, "preferred": False, "correct": False}
-                | {"status": "unplaced", "candidates": self.candidates.get(name, {})}
+                | {"status": "unplaced", "candidates": candidates}
             )
         return {"objects": objects, "timings": self.timings}
 

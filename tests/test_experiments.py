@@ -100,6 +100,29 @@ def test_trial_records_resume_and_tolerate_a_line_cut_short(tmp_path):
         TrialRecords(path)
 
 
+def test_records_made_with_other_settings_are_refused(tmp_path):
+    records = TrialRecords(tmp_path / "r.jsonl")
+    key = TrialKey("bowl@flat", "SESO", "raw", 0)
+    records.Append({"id": key.Id(), "seed": 0, "grasp_offset_m": 0.005})
+    records.CheckReusable(key, {"seed": 0, "grasp_offset_m": 0.005, "model_file": "m.npz"})
+    with pytest.raises(RecordsError, match="recorded with seed 0, not 7"):
+        records.CheckReusable(key, {"seed": 7})
+
+
+def test_a_run_summary_lists_objects_never_perceived_as_unplaced():
+    from types import SimpleNamespace
+
+    from drake_place.run_scenario import RunResult
+    from optimization.plan import Plan
+
+    pipeline = SimpleNamespace(station=SimpleNamespace(object_names=("cup_1", "box_2")))
+    result = RunResult(Plan(unplaced=("box_2",)), [], pipeline=pipeline)
+    summary = {o["name"]: o for o in result.Summary()["objects"]}
+    assert set(summary) == {"cup_1", "box_2"}
+    assert summary["cup_1"]["status"] == "unplaced"
+    assert ClassifyFailure(summary["cup_1"], summary["cup_1"]["candidates"], []) == "perception"
+
+
 @pytest.mark.parametrize(
     "outcome, candidates, verdicts, expected",
     [
@@ -225,6 +248,10 @@ def test_held_out_training_leaves_out_the_category_and_the_area(tmp_path):
     assert same == path and TrainingTasks.OfModel(again).pairs == ((("pen_1", "pen_holder_cup_1")),)
     with pytest.raises(LearningScenarioError, match="pen_holder_cup_1"):
         CheckNeverSaw(model, path, "spoon_1", "pen_holder_cup_1")
+    from drake_place.learning.training import TrainingError, TrainingOptions, TrainPlacementModel
+
+    with pytest.raises(TrainingError, match="without a semantic dataset"):
+        TrainPlacementModel(dataset, dataset, TrainingOptions(held_out_areas=("x",)))
 
 
 # ---- Layouts. ----
@@ -336,6 +363,10 @@ def test_experiment_table3_one_raw_trial_is_recorded_and_classified(tmp_path):
         (["table7", "--methods", "random"], "--methods"),
         (["table7", "--execute"], "--execute"),
         (["table3", "--trials", "0"], "--trials"),
+        (["table3", "--seed", "-1"], "--seed"),
+        (["table3", "--grasp-offset", "-0.01"], "--grasp-offset"),
+        (["loading", "--execute", "--methods", "vertical"], "--methods"),
+        (["table7", "--scenes", "office_9"], "office_9"),
     ],
 )
 def test_experiment_bad_options_are_one_line_errors(extra, message, tmp_path, capsys):

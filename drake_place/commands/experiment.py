@@ -92,6 +92,10 @@ def run(args: argparse.Namespace) -> int:
     trials = args.trials if args.trials is not None else (10 if args.experiment == "table3" else 1)
     if trials < 1:
         raise UserError(f"--trials {trials}: expected at least 1")
+    if args.seed < 0:
+        raise UserError(f"--seed {args.seed}: expected a seed of 0 or more")
+    if not args.grasp_offset >= 0.0:
+        raise UserError(f"--grasp-offset {args.grasp_offset}: expected 0 m or more")
     records = args.records or Path("out/experiments") / f"{args.experiment}.jsonl"
     CheckWritable(records, "--records")
     if args.experiment == "table3":
@@ -187,7 +191,9 @@ def _Scenes(args, trials: int, records: Path) -> tuple[list[dict], str]:
     table7 = args.experiment == "table7"
     if args.execute and table7:
         raise UserError("--execute: only for loading (Table VII judges layouts, as the paper)")
-    methods = args.methods or (list(METHODS) if table7 else ["ours"])
+    methods = list(dict.fromkeys(args.methods or (list(METHODS) if table7 else ["ours"])))
+    if args.execute and methods != ["ours"]:
+        raise UserError(f"--methods {','.join(methods)}: --execute carries out ours only")
     bad = [m for m in methods if m not in METHODS]
     if bad:
         raise UserError(f"--methods {','.join(methods)}: expected some of {','.join(METHODS)}")
@@ -204,9 +210,11 @@ def _Scenes(args, trials: int, records: Path) -> tuple[list[dict], str]:
         execute=args.execute,
         progress=not args.no_progress,
     )
+    from station.scenario import ScenarioError
+
     try:
         mine = RunScenes(config, args.experiment)
-    except RecordsError as e:
+    except (RecordsError, ScenarioError) as e:
         raise UserError(str(e)) from e
     if table7:
         rows = SceneRows(mine, "table7", Table7Figure)

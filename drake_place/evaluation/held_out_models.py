@@ -83,17 +83,33 @@ def CheckSaw(model, path: Path | str, object_asset: str, area_asset: str) -> boo
     """Raises LearningScenarioError unless `model` saw the object's category and the area
     (SESO); returns whether it saw the very pair."""
     tasks = TrainingTasks.OfModel(model)
+    if not tasks.pairs:
+        raise LearningScenarioError(
+            f"{path}: records no training tasks, so it cannot be shown to be SESO for "
+            f"{object_asset} on {area_asset}"
+        )
     saw_category, saw_area, saw_pair = tasks.Saw(object_asset, area_asset)
-    if tasks.pairs and not (saw_category and saw_area):
+    if not (saw_category and saw_area):
         raise LearningScenarioError(
             f"{path}: never trained on {object_asset}'s category or on {area_asset}; a SESO "
             "model must have seen both"
         )
-    return saw_pair or not tasks.pairs
+    return saw_pair
 
 
-def HeldOutModelPath(out_dir: Path, category: str, area_asset: str, seed: int) -> Path:
-    return Path(out_dir) / f"neno_{category}_{area_asset}_seed{seed}.npz"
+def DatasetDigest(dataset_dir: Path) -> str:
+    """The spec digest of a built dataset (which spec, which size, which seed)."""
+    import json
+
+    return str(json.loads((Path(dataset_dir) / "manifest.json").read_text())["spec_digest"])
+
+
+def HeldOutModelPath(
+    out_dir: Path, category: str, area_asset: str, seed: int, digest: str = ""
+) -> Path:
+    """Where the NENO model of (category, area) trained on the dataset of `digest` is cached."""
+    suffix = f"_{digest}" if digest else ""
+    return Path(out_dir) / f"neno_{category}_{area_asset}{suffix}_seed{seed}.npz"
 
 
 def HeldOutModel(
@@ -111,7 +127,7 @@ def HeldOutModel(
     from drake_place.learning.training import TrainingOptions, TrainPlacementModel
 
     category = LoadLibrary().objects[object_asset].category
-    path = HeldOutModelPath(out_dir, category, area_asset, seed)
+    path = HeldOutModelPath(out_dir, category, area_asset, seed, DatasetDigest(dataset_dir))
     if path.is_file():
         model = LoadPlacementModel(path)
     else:

@@ -43,6 +43,7 @@ FAILURES = (
     "trajectory",
     "grasp_slip",
     "unstable",
+    "error",  # The run raised (a solver or simulator failure): its message is recorded.
 )
 DEFAULT_GRASP_OFFSET_M = 0.005
 
@@ -98,6 +99,20 @@ class TrialRecords:
             f.flush()
             os.fsync(f.fileno())
         self.records[record["id"]] = record
+
+    def CheckReusable(self, key: TrialKey, expected: dict) -> None:
+        """Raises RecordsError when the record of `key` was made with other settings
+        (`expected`: field -> value; fields the record lacks are not compared)."""
+        record = self.records.get(key.Id())
+        if record is None:
+            return
+        for name, value in expected.items():
+            if name in record and record[name] != value:
+                raise RecordsError(
+                    f"{self.path}: trial {key.Id()} was recorded with {name} "
+                    f"{record[name]!r}, not {value!r}; give another --records file (or remove "
+                    "this one) to run with these settings"
+                )
 
     def Of(self, keys: Iterable[TrialKey]) -> list[dict]:
         return [self.records[k.Id()] for k in keys if k.Id() in self.records]
@@ -174,7 +189,7 @@ def RunTrial(
     )
     wall = time.perf_counter() - start
     summary = result.Summary()
-    (outcome,) = [o for o in summary["objects"] if o["name"] == cell.object_asset]
+    outcome = next(o for o in summary["objects"] if o["name"] == cell.object_asset)
     verdicts = []
     if result.pipeline is not None and result.pipeline.verifier is not None:
         verdicts = [
@@ -198,6 +213,7 @@ def RunTrial(
         "seed": seed,
         "model_file": model_path,
         "grasp_offset_m": grasp_offset_m,
+        "grasp_offset_drawn_m": outcome.get("grasp_offset_m"),
         "start": TrialStart(cell, seed),
         "status": outcome.get("status"),
         "base": outcome.get("base", ""),
@@ -217,6 +233,33 @@ def RunTrial(
     }
 
 
+def ErrorRecord(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float, error) -> dict:
+    """The record of a trial whose run raised: failed, class `error`, the message kept."""
+    from station.trial_scenes import ParseCell
+
+    cell = ParseCell(key.cell)
+    return {
+        "id": key.Id(),
+        "experiment": "table3",
+        "cell": key.cell,
+        "object": cell.object,
+        "area": cell.area,
+        "model": key.model,
+        "mode": key.mode,
+        "trial": key.trial,
+        "seed": seed,
+        "model_file": model_path,
+        "grasp_offset_m": grasp_offset_m,
+        "status": "error",
+        "stable": False,
+        "preferred": False,
+        "correct": False,
+        "R0": None,
+        "failure": "error",
+        "error": f"{type(error).__name__}: {' '.join(str(error).split())[:500]}",
+    }
+
+
 def _finite(value) -> float | None:
     if value is None:
         return None
@@ -233,7 +276,9 @@ def _percent(flags: list[bool]) -> float | None:
 
 
 def CellRow(records: Sequence[dict], cell: str, model: str, mode: str, paper: dict) -> dict:
-    """One row of Table III: a cell (or "average") under one learning scenario and mode."""
+    """One row of Table III: a cell (or "average") under one learning scenario and mode. R0
+    is the mean over the trials where some checked placement passed the stability test;
+    `R0_undefined` counts the others (none of the verifier's checks passed)."""
     r0 = [r["R0"] for r in records if r.get("R0") is not None]
     failures = {f: sum(r.get("failure") == f for r in records) for f in FAILURES}
     return {

@@ -78,9 +78,16 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
     """The records of every (scene, method, trial) asked for, running those missing."""
     from tqdm import tqdm
 
+    from drake_place.learning import DefaultModelPath
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
 
-    model = LoadPlacementModelForUser(config.model)
+    if config.execute and list(config.methods) != ["ours"]:
+        raise ValueError("executing a scene runs our method only (methods: ours)")
+    config.scenes = list(dict.fromkeys(config.scenes))
+    for scene in config.scenes:
+        _Load(scene, config.max_objects)  # A bad scene name fails now, not hours in.
+    model_path = Path(config.model) if config.model is not None else DefaultModelPath()
+    model = LoadPlacementModelForUser(model_path)
     records = TrialRecords(config.records)
     wanted = []
     jobs = []
@@ -89,6 +96,9 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
             ids = {
                 m: _Id(scene, m, trial, config.max_objects, config.execute) for m in config.methods
             }
+            for i in ids.values():
+                expected = {"seed": config.seed + trial, "model_file": str(model_path)}
+                records.CheckReusable(_Key(i), expected)
             wanted += ids.values()
             if any(i not in records.records for i in ids.values()):
                 jobs.append((scene, trial, ids))
@@ -98,13 +108,18 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
         scenario, source = _Load(scene, config.max_objects)
         seed = config.seed + trial
         scenario.random_seed = seed
-        if config.execute:
-            results = {"ours": ExecuteScene(scenario, model, seed, source)}
-        else:
-            results = PlanAndJudge(
-                scenario, model, list(config.methods), seed, source=source, progress=False
-            )
+        try:
+            if config.execute:
+                results = {"ours": ExecuteScene(scenario, model, seed, source)}
+            else:
+                results = PlanAndJudge(
+                    scenario, model, list(config.methods), seed, source=source, progress=False
+                )
+        except (RuntimeError, ValueError) as e:  # Recorded, and the experiment goes on.
+            results = {m: _ErrorResult(scenario, e) for m in config.methods}
         for method, result in results.items():
+            if ids[method] in records.records:
+                continue
             records.Append(
                 {
                     "id": ids[method],
@@ -114,6 +129,7 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
                     "trial": trial,
                     "seed": seed,
                     "max_objects": config.max_objects,
+                    "model_file": str(model_path),
                     "executed": config.execute,
                     "num_objects": len(scenario.objects),
                     "num_areas": len(scenario.area_kinds),
@@ -123,13 +139,45 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
     return [records.records[i] for i in wanted if i in records.records]
 
 
+class _Key:
+    """A record id, for TrialRecords.CheckReusable."""
+
+    def __init__(self, record_id: str):
+        self._id = record_id
+
+    def Id(self) -> str:
+        return self._id
+
+
+def _ErrorResult(scenario, error) -> dict:
+    names = [o.name for o in scenario.objects]
+    return {
+        "objects": [],
+        "stable": 0.0,
+        "correct": 0.0,
+        "preferred": 0.0,
+        "score": 0.0,
+        "area_scores": {},
+        "unplaced": names,
+        "error": f"{type(error).__name__}: {' '.join(str(error).split())[:500]}",
+        "seconds": {},
+    }
+
+
 def ExecuteScene(scenario, model, seed: int, source: str) -> dict:
     """Runs the scene with the arm; the same fields as PlanAndJudge's, from the run's
     outcomes, plus each object's failure class."""
+    from drake_place.evaluation.scene_layouts import AreaOfPile
     from drake_place.run_scenario import RunScenario
 
     result = RunScenario(scenario, model, seed=seed, source=source)
     summary = result.Summary()
+    verdicts: dict[str, list] = {}
+    if result.pipeline is not None and result.pipeline.verifier is not None:
+        for v in result.pipeline.verifier.last_report.verdicts:
+            verdicts.setdefault(v.object, []).append({"reachable": v.reachable, "stable": v.stable})
+    bases = {o["name"]: o.get("base", "") for o in summary["objects"]}
+    area_kinds = dict(scenario.area_kinds)
     judged = []
     for o in summary["objects"]:
         judged.append(
@@ -137,14 +185,14 @@ def ExecuteScene(scenario, model, seed: int, source: str) -> dict:
                 "name": o["name"],
                 "category": o.get("category", ""),
                 "base": o.get("base", ""),
-                "area": o.get("area_kind", ""),  # The run records kinds: grouped by kind.
+                "area": AreaOfPile(o.get("base", ""), bases, area_kinds),
                 "area_kind": o.get("area_kind", ""),
                 "placed": o.get("status") == "placed",
                 "stable": bool(o["stable"]),
                 "correct": bool(o["correct"]),
                 "preferred": bool(o["stable"] and o["preferred"]),
                 "status": o.get("status"),
-                "failure": ClassifyFailure(o, o.get("candidates", {}), []),
+                "failure": ClassifyFailure(o, o.get("candidates", {}), verdicts.get(o["name"], [])),
             }
         )
     score, per_area = RubricScore(judged)

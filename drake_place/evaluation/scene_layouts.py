@@ -102,9 +102,11 @@ def AreaOfPile(base: str, bases: dict[str, str], area_kinds: dict[str, str]) -> 
     return base if base in area_kinds else ""
 
 
-def JudgeLayout(scenario, plan) -> list[dict]:
-    """Every object of `scenario`: its planned base, the area its pile stands on, and whether
-    it is stable, correct and preferred once the plan is settled in simulation."""
+def JudgeLayout(scenario, plan, not_perceived: Sequence[str] = ()) -> list[dict]:
+    """Every object of `scenario`: its planned base, the area its pile stands on, whether it
+    is stable, correct and preferred (stable and in a preferred orientation) once the plan is
+    settled in simulation, and its failure class: perception (in `not_perceived`), program
+    (left unplaced), unstable (placed, did not stand), or None."""
     from station.control.controller import ObjectAssets
     from station.layout_settling import SettleLayout
     from station.library import LoadLibrary
@@ -126,7 +128,12 @@ def JudgeLayout(scenario, plan) -> list[dict]:
         kind = area_kinds.get(area, "")
         stable = bool(s is not None and s.stable)
         correct = bool(kind) and _correct(library, asset.category, kind)
-        preferred = bool(s is not None and kind and asset.is_preferred(s.final_X_WO[:3, :3], kind))
+        preferred = stable and bool(kind) and asset.is_preferred(s.final_X_WO[:3, :3], kind)
+        failure = None
+        if s is None:
+            failure = "perception" if o.name in not_perceived else "program"
+        elif not stable:
+            failure = "unstable"
         judged.append(
             {
                 "name": o.name,
@@ -140,6 +147,7 @@ def JudgeLayout(scenario, plan) -> list[dict]:
                 "preferred": preferred,
                 "translation_m": None if s is None else _finite(s.translation_m),
                 "rotation_deg": None if s is None else _finite(s.rotation_deg),
+                "failure": failure,
             }
         )
     return judged
@@ -218,7 +226,7 @@ def PlanAndJudge(
             plan = SolveRanked(ranked, solver="lp", top_k=10, allow_unplaced=True)
         plan_s = time.perf_counter() - start
         start = time.perf_counter()
-        judged = JudgeLayout(scenario, plan)
+        judged = JudgeLayout(scenario, plan, scene.missing)
         score, per_area = RubricScore(judged)
         out[method] = {
             "objects": judged,

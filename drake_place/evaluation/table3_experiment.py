@@ -18,13 +18,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from drake_place.evaluation.held_out_models import CheckSaw, HeldOutModel
+from drake_place.evaluation.held_out_models import CheckSaw, DatasetDigest, HeldOutModel
 from drake_place.evaluation.paper_figures import Table3Figure
 from drake_place.evaluation.robot_trials import (
     DEFAULT_GRASP_OFFSET_M,
     FAILURES,
     MODELS,
     MODES,
+    ErrorRecord,
     RunTrial,
     Table3Rows,
     TrialKey,
@@ -67,6 +68,7 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
     from station.trial_scenes import ParseCell
 
+    config.cells = list(dict.fromkeys(ParseCell(c).name for c in config.cells))
     cells = [ParseCell(c) for c in config.cells]
     records = TrialRecords(config.records)
     keys = _Keys(config)
@@ -75,6 +77,7 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
     seso = None
     neno: dict[str, tuple] = {}
     seen_pair: dict[str, bool] = {}
+    digest = None
     if "SESO" in config.models:
         from drake_place.learning import DefaultModelPath
 
@@ -85,7 +88,19 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
     if "NENO" in config.models:
         if config.dataset is None:
             raise ValueError("NENO trials need a stability dataset to train held-out models on")
+        digest = DatasetDigest(config.dataset)
+    for key in keys:
+        expected = {"seed": config.seed + key.trial, "grasp_offset_m": config.grasp_offset_m}
+        if key.model == "SESO":
+            expected["model_file"] = str(seso_path)
+        else:
+            expected["dataset_digest"] = digest
+        records.CheckReusable(key, expected)
+    if "NENO" in config.models:
+        # Trained (or loaded) only for the cells with NENO trials left to run.
         for cell in cells:
+            if not any(k.model == "NENO" and k.cell == cell.name for k in todo):
+                continue
             neno[cell.name] = HeldOutModel(
                 config.dataset,
                 cell.object_asset,
@@ -101,15 +116,15 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
             model, path = seso, seso_path
         else:
             model, path = neno[key.cell]
-        record = RunTrial(
-            key,
-            config.seed + key.trial,
-            model,
-            str(path),
-            grasp_offset_m=config.grasp_offset_m,
-        )
+        seed = config.seed + key.trial
+        try:
+            record = RunTrial(key, seed, model, str(path), grasp_offset_m=config.grasp_offset_m)
+        except (RuntimeError, ValueError) as e:  # Recorded, and the experiment goes on.
+            record = ErrorRecord(key, seed, str(path), config.grasp_offset_m, e)
         if key.model == "SESO":
             record["seso_pair_in_training"] = seen_pair[key.cell]
+        else:
+            record["dataset_digest"] = digest
         records.Append(record)
     mine = records.Of(keys)
     rows = Table3Rows(mine, list(config.cells), Table3Figure)
@@ -165,5 +180,7 @@ TABLE3_NOTES = [
     "without the area.",
     "The paper's 'without object models' half of Table III is illegible in our copy; its "
     "caption gives the NENO average (82 % stable, 72 % preferred), shown on that row.",
-    "Averages are the mean of the cells' figures (the paper's Average column).",
+    "Averages are the mean of the cells' figures (the paper's Average column). R0 is averaged "
+    "over the trials in which some checked placement passed the stability test; the JSON's "
+    "R0_undefined counts the others (they fail, and count in P_stability).",
 ]

@@ -136,6 +136,11 @@ def TrainPlacementModel(
     from drake_place.learning.semantic_data import LoadSemanticData
 
     options = options or TrainingOptions()
+    if semantic_dir is not None and (options.held_out_categories or options.held_out_areas):
+        raise TrainingError(
+            "held-out categories or areas apply to the stability rows only: train a held-out "
+            "(NENO) model without a semantic dataset"
+        )
     if options.rows not in ("all", "train"):
         raise TrainingError(f"rows '{options.rows}': expected all or train")
     steps = tqdm(total=4 if semantic_dir is not None else 2, desc="train", disable=not progress)

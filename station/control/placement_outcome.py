@@ -62,6 +62,7 @@ class ObjectRecord:
     ik_solves: int = 0
     pick_and_place_s: float = 0.0  # Simulated time from the task's start to its end.
     t_released: float = -1.0
+    grasp_offset_m: list | None = None  # The grasp offset drawn (m, in G), if any.
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -196,6 +197,7 @@ def MeasureOutcome(
                 ik_solves=log.ik_solves,
                 pick_and_place_s=(log.t_done - log.t_start) if log.t_done >= 0 else 0.0,
                 t_released=log.t_released,
+                grasp_offset_m=log.grasp_offset_m,
             )
         )
     return records
