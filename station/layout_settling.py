@@ -4,14 +4,18 @@ scenario's scene (its areas and furniture, no robot), released together and simu
 This is how the end-to-end scenes (Table VII) and the multi-object loading tasks are judged
 without an arm: an object is stable when, after `settle_s`, it is still (moved less than
 STILL_M and turned less than STILL_DEG over the last `window_s`), has stayed within
-`max_translation_m` and `max_rotation_deg` of its planned pose, and touches what it was
-planned on (an area, or the object under it). Objects of the scenario that the plan leaves out
-are not simulated. Poses are 4x4 (m), X_WO = pose of the object's model frame O in W.
+`max_translation_m` horizontally and `max_rotation_deg` of its planned pose, and touches what
+it was planned on (an area, or the object under it). Settling down onto its base from a planned
+pose a little above it (up to `max_drop_m`) is not a failure; falling off it is.
+Objects of the scenario that the plan leaves out are not simulated. Groups of objects that
+cannot touch (e.g. those on different areas) can be simulated apart (`groups`), so that one
+object's failed simulation does not spoil the others. Poses are 4x4 (m), X_WO = pose of the
+object's model frame O in W.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +39,8 @@ class LayoutCheckParams:
     settle_s: float = 2.0
     window_s: float = 0.5
     clearance_m: float = 0.002  # Released this far above the planned pose.
-    max_translation_m: float = 0.03
+    max_translation_m: float = 0.03  # Horizontally.
+    max_drop_m: float = 0.05  # Settling down onto the base from this far above at most.
     max_rotation_deg: float = 15.0
 
 
@@ -47,6 +52,8 @@ class SettledObject:
     base: str
     final_X_WO: np.ndarray  # 4x4
     translation_m: float  # From the planned pose.
+    horizontal_m: float  # The horizontal part of it.
+    drop_m: float  # How far it went down (planned height - final height).
     rotation_deg: float
     still: bool
     supported: bool  # Touches its planned base at the end.
@@ -57,6 +64,8 @@ class SettledObject:
             "name": self.name,
             "base": self.base,
             "translation_m": self.translation_m,
+            "horizontal_m": self.horizontal_m,
+            "drop_m": self.drop_m,
             "rotation_deg": self.rotation_deg,
             "still": self.still,
             "supported": self.supported,
@@ -75,15 +84,30 @@ def SettleLayout(
     X_WO: Mapping[str, np.ndarray],
     bases: Mapping[str, str],
     params: LayoutCheckParams | None = None,
+    groups: Sequence[Sequence[str]] | None = None,
 ) -> list[SettledObject]:
     """Simulates the objects `X_WO` (name -> planned 4x4 pose) of `scenario` released together
-    in its scene; `bases` names what each was planned on. One SettledObject per name of X_WO,
-    in its order. A simulation that fails (NaN) marks every object unstable."""
+    in its scene (each of `groups` in a simulation of its own; default: one group); `bases`
+    names what each was planned on. One SettledObject per name of X_WO, in its order. A
+    simulation that fails (NaN) marks every object of its group unstable."""
     params = params or LayoutCheckParams()
     files = {o.name: o.file for o in scenario.objects}
     unknown = sorted(set(X_WO) - set(files))
     if unknown:
         raise ValueError(f"SettleLayout: {unknown} are not objects of the scenario")
+    groups = [list(X_WO)] if groups is None else [list(g) for g in groups]
+    grouped = [n for g in groups for n in g]
+    if sorted(grouped) != sorted(X_WO):
+        raise ValueError("SettleLayout: the groups must hold every object of X_WO once")
+    settled = {}
+    for group in groups:
+        if group:
+            poses = {n: X_WO[n] for n in group}
+            settled |= {s.name: s for s in _SettleGroup(scenario, poses, bases, params, files)}
+    return [settled[n] for n in X_WO]
+
+
+def _SettleGroup(scenario, X_WO, bases, params, files) -> list[SettledObject]:
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(scenario.plant_config, builder)
     parser = MakeParser(plant)
@@ -131,14 +155,28 @@ def SettleLayout(
             base_bodies = plant.GetBodyIndices(plant.GetModelInstanceByName(base))
             supported = any((int(body.index()), int(b)) in touching for b in base_bodies)
         translation = float(np.linalg.norm(X_final[:3, 3] - X_planned[:3, 3]))
+        horizontal = float(np.linalg.norm(X_final[:2, 3] - X_planned[:2, 3]))
+        drop = float(X_planned[2, 3] - X_final[2, 3])
         rotation = _angle_deg(X_planned[:3, :3], X_final[:3, :3]) if finite else np.inf
         stable = bool(
             still
             and supported
-            and translation <= params.max_translation_m
+            and horizontal <= params.max_translation_m
+            and drop <= params.max_drop_m
             and rotation <= params.max_rotation_deg
         )
         out.append(
-            SettledObject(name, base, X_final, translation, rotation, still, supported, stable)
+            SettledObject(
+                name,
+                base,
+                X_final,
+                translation,
+                horizontal,
+                drop,
+                rotation,
+                still,
+                supported,
+                stable,
+            )
         )
     return out

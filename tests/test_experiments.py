@@ -291,7 +291,7 @@ def test_settle_layout_keeps_a_resting_box_and_flags_a_dropped_cup_and_a_wrong_b
     bases = {"box_2": "table", "cup_1": "table", "plate_1": "dish_rack"}
     settled = {s.name: s for s in SettleLayout(scenario, poses, bases)}
     assert settled["box_2"].stable and settled["box_2"].translation_m < 0.01
-    assert not settled["cup_1"].stable and settled["cup_1"].translation_m > 0.1
+    assert not settled["cup_1"].stable and settled["cup_1"].drop_m > 0.1
     assert settled["plate_1"].still and not settled["plate_1"].supported
     assert not settled["plate_1"].stable
 

@@ -297,8 +297,9 @@ SCENE_NOTES = [
     "candidates; the baselines choose each object's area at random (seeded) and use no "
     "stacking, as in the paper.",
     "Judged in simulation, not by human raters: every planned object is released at its "
-    "planned pose and the layout is simulated for 2 s. St: still, within 3 cm and 15 degrees "
-    "of the plan, touching its base. Co: the preference table grades the object's category "
+    "planned pose and the layout is simulated for 2 s (each area apart). St: still, within 3 "
+    "cm horizontally and 15 degrees of the plan, touching its base (settling onto it from a "
+    "little above is allowed). Co: the preference table grades the object's category "
     "'good' or better on the area its pile stands on. pref: within 15 degrees of a preferred "
     "orientation there.",
     f"Sc (automatic rubric): {RUBRIC}.",

@@ -14,8 +14,9 @@ equal baseline scores are broken at random (seeded), and the placement program k
 footprints apart.
 
 Judging (the paper asked two human raters; here everything is computed):
-- stable: `station.layout_settling.SettleLayout`: all placed objects released together at their
-  planned poses; still after 2 s, within 3 cm and 15 degrees of the plan, touching its base.
+- stable: `station.layout_settling.SettleLayout`: the placed objects released together at their
+  planned poses (each area's in a simulation of its own); still after 2 s, within 3 cm
+  (horizontally) and 15 degrees of the plan, touching its base.
 - correct: the library's preference table grades the object's category on the kind of area its
   pile stands on 'good' or better (`Library.is_semantically_correct`).
 - preferred: within 15 degrees of a preferred orientation for that kind.
@@ -119,7 +120,14 @@ def JudgeLayout(scenario, plan, not_perceived: Sequence[str] = ()) -> list[dict]
         raise ValueError(f"JudgeLayout: {unknown} are not library objects (no preferences)")
     poses = {p.object: np.asarray(p.X_WO) for p in plan.placements}
     bases = {p.object: p.base for p in plan.placements}
-    settled = {s.name: s for s in SettleLayout(scenario, poses, bases)}
+    # Each area's objects in a simulation of their own: one object's failed simulation
+    # (a deep initial penetration) then spoils only its own area.
+    by_area: dict[str, list[str]] = {}
+    for name in poses:
+        by_area.setdefault(AreaOfPile(bases[name], bases, area_kinds), []).append(name)
+    settled = {
+        s.name: s for s in SettleLayout(scenario, poses, bases, groups=list(by_area.values()))
+    }
     judged = []
     for o in scenario.objects:
         asset = assets[o.name]
@@ -146,6 +154,8 @@ def JudgeLayout(scenario, plan, not_perceived: Sequence[str] = ()) -> list[dict]
                 "correct": correct,
                 "preferred": preferred,
                 "translation_m": None if s is None else _finite(s.translation_m),
+                "horizontal_m": None if s is None else _finite(s.horizontal_m),
+                "drop_m": None if s is None else _finite(s.drop_m),
                 "rotation_deg": None if s is None else _finite(s.rotation_deg),
                 "failure": failure,
             }
