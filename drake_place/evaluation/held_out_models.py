@@ -56,15 +56,20 @@ class TrainingTasks:
         )
 
 
-def CheckNeverSaw(model, path: Path | str, object_asset: str, area_asset: str) -> None:
-    """Raises LearningScenarioError unless `model` (from `path`) was trained without the
-    object's category and without the area (and says what it was trained on)."""
+def _RecordedTasks(model, path, scenario: str, object_asset: str, area_asset: str):
     tasks = TrainingTasks.OfModel(model)
     if not tasks.pairs:
         raise LearningScenarioError(
-            f"{path}: records no training tasks, so it cannot be shown to be NENO for "
+            f"{path}: records no training tasks, so it cannot be shown to be {scenario} for "
             f"{object_asset} on {area_asset}"
         )
+    return tasks
+
+
+def CheckNeverSaw(model, path: Path | str, object_asset: str, area_asset: str) -> None:
+    """Raises LearningScenarioError unless `model` (from `path`) was trained without the
+    object's category and without the area (and says what it was trained on)."""
+    tasks = _RecordedTasks(model, path, "NENO", object_asset, area_asset)
     saw_category, saw_area, _ = tasks.Saw(object_asset, area_asset)
     if saw_category or saw_area:
         category = LoadLibrary().objects[object_asset].category
@@ -82,12 +87,7 @@ def CheckNeverSaw(model, path: Path | str, object_asset: str, area_asset: str) -
 def CheckSaw(model, path: Path | str, object_asset: str, area_asset: str) -> bool:
     """Raises LearningScenarioError unless `model` saw the object's category and the area
     (SESO); returns whether it saw the very pair."""
-    tasks = TrainingTasks.OfModel(model)
-    if not tasks.pairs:
-        raise LearningScenarioError(
-            f"{path}: records no training tasks, so it cannot be shown to be SESO for "
-            f"{object_asset} on {area_asset}"
-        )
+    tasks = _RecordedTasks(model, path, "SESO", object_asset, area_asset)
     saw_category, saw_area, saw_pair = tasks.Saw(object_asset, area_asset)
     if not (saw_category and saw_area):
         raise LearningScenarioError(

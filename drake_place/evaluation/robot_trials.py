@@ -199,20 +199,7 @@ def RunTrial(
         ]
     candidates = outcome.get("candidates", {})
     failure = ClassifyFailure(outcome, candidates, verdicts)
-    return {
-        "id": key.Id(),
-        "experiment": "table3",
-        "cell": key.cell,
-        "object": cell.object,
-        "area": cell.area,
-        "object_asset": cell.object_asset,
-        "area_asset": cell.area_asset,
-        "model": key.model,
-        "mode": key.mode,
-        "trial": key.trial,
-        "seed": seed,
-        "model_file": model_path,
-        "grasp_offset_m": grasp_offset_m,
+    return RecordHead(key, seed, model_path, grasp_offset_m) | {
         "grasp_offset_drawn_m": outcome.get("grasp_offset_m"),
         "start": TrialStart(cell, seed),
         "status": outcome.get("status"),
@@ -233,8 +220,8 @@ def RunTrial(
     }
 
 
-def ErrorRecord(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float, error) -> dict:
-    """The record of a trial whose run raised: failed, class `error`, the message kept."""
+def RecordHead(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float) -> dict:
+    """What every trial record starts with: which trial, and the settings it ran with."""
     from station.trial_scenes import ParseCell
 
     cell = ParseCell(key.cell)
@@ -244,12 +231,20 @@ def ErrorRecord(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float
         "cell": key.cell,
         "object": cell.object,
         "area": cell.area,
+        "object_asset": cell.object_asset,
+        "area_asset": cell.area_asset,
         "model": key.model,
         "mode": key.mode,
         "trial": key.trial,
         "seed": seed,
         "model_file": model_path,
         "grasp_offset_m": grasp_offset_m,
+    }
+
+
+def ErrorRecord(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float, error) -> dict:
+    """The record of a trial whose run raised: failed, class `error`, the message kept."""
+    return RecordHead(key, seed, model_path, grasp_offset_m) | {
         "status": "error",
         "stable": False,
         "preferred": False,
