@@ -389,3 +389,13 @@ def test_table3_ci_spec_leaves_training_pairs_for_every_ci_cell():
         category = objects[cell.object_asset].category
         left = [p for p in pairs if objects[p[0]].category != category and p[1] != cell.area_asset]
         assert left, name
+
+
+def test_run_takes_a_table3_trial_scene(tmp_path):
+    out = tmp_path / "run.json"
+    argv = ["run", "table3/bowl@flat", "--seed", "4", "--no-meshcat", "--json", str(out)]
+    assert main(argv) == 0
+    data = json.loads(out.read_text())
+    (obj,) = data["objects"]
+    assert obj["name"] == "bowl_1" and obj["candidates"]["perceived"]
+    assert data["trials"][0]["seed"] == 4

@@ -11,7 +11,12 @@ EXAMPLE = "drake-place run starter --trials 2 --seed 0 --json out/run.json --dia
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", metavar="SCENARIO", help="a shipped scenario name or a YAML")
+    parser.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="a shipped scenario name, a YAML, or a Table III trial scene table3/CELL (e.g. "
+        "table3/plate@rack1: its start pose randomised by each trial's seed)",
+    )
     parser.add_argument("--robot", choices=("panda", "polar"), default=None, help="override")
     parser.add_argument("--trials", type=int, default=1, help="trials, seeds S, S+1, ...")
     parser.add_argument("--seed", type=int, default=0, help="seed of noise, sampling, motion")
@@ -40,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from drake_place.json_output import CheckWritable, WriteJson
     from drake_place.meshcat_session import StartMeshcat
     from drake_place.run_scenario import RunScenario
-    from drake_place.scene_view import LoadUserScenario, WriteStaticHtml
+    from drake_place.scene_view import WriteStaticHtml
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
     from drake_place.visualization import StepThrough
 
@@ -48,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--trials {args.trials}: expected at least 1")
     for flag, path in (("--json", args.json), ("--html", args.html), ("--diagram", args.diagram)):
         CheckWritable(path, flag)
-    scenario, source = LoadUserScenario(args.scenario, args.scenario_text)
+    scenario, source = LoadRunScenario(args.scenario, args.scenario_text, args.seed)
     if args.robot is not None and args.robot != scenario.robot.kind:
         SwapRobot(scenario, args.robot)
     model = LoadPlacementModelForUser(args.model)
@@ -59,7 +64,12 @@ def run(args: argparse.Namespace) -> int:
     trials = []
     for trial in range(args.trials):
         seed = args.seed + trial
-        trial_scenario = copy.deepcopy(scenario)
+        if args.scenario.startswith(TRIAL_PREFIX):  # Each trial's own start pose.
+            trial_scenario, _ = LoadRunScenario(args.scenario, args.scenario_text, seed)
+            if args.robot is not None and args.robot != trial_scenario.robot.kind:
+                SwapRobot(trial_scenario, args.robot)
+        else:
+            trial_scenario = copy.deepcopy(scenario)
         trial_scenario.random_seed = seed
         result = RunScenario(
             trial_scenario,
@@ -87,6 +97,33 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.diagram}")
     print(f"wrote {args.json}")
     return 0
+
+
+TRIAL_PREFIX = "table3/"
+
+
+def LoadRunScenario(name: str, scenario_text: str, seed: int):
+    """(scenario, source) of a shipped name or YAML, or of a Table III trial scene
+    'table3/CELL' generated for `seed` (station.trial_scenes)."""
+    from drake_place.errors import UserError
+    from drake_place.scene_view import LoadUserScenario
+    from station.scenario import LoadScenario, ScenarioError
+    from station.trial_scenes import ParseCell, TrialCellError, TrialScenarioText
+
+    if not name.startswith(TRIAL_PREFIX):
+        return LoadUserScenario(name, scenario_text)
+    import tempfile
+    from pathlib import Path
+
+    try:
+        cell = ParseCell(name.removeprefix(TRIAL_PREFIX))
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / f"table3_{cell.object}_{cell.area}.yaml"
+            path.write_text(TrialScenarioText(cell, seed))
+            scenario = LoadScenario(filename=path, scenario_text=scenario_text)
+    except (TrialCellError, ScenarioError) as e:
+        raise UserError(f"{name}: {e}") from e
+    return scenario, f"{name} (seed {seed})"
 
 
 # Height (m) of the robot base frame above the floor: PANDA stands on its pedestal, POLAR's
