@@ -296,7 +296,7 @@ def test_settle_layout_keeps_a_resting_box_and_flags_a_dropped_cup_and_a_wrong_b
     assert not settled["plate_1"].stable
 
 
-def test_rubric_scores_areas_and_counts_unplaced_objects_as_a_zero_group():
+def test_rubric_scores_areas_and_scales_by_the_placed_fraction():
     def j(area, stable, correct, preferred, placed=True):
         return {"area": area, "placed": placed, "stable": stable, "correct": correct,
                 "preferred": preferred}  # fmt: skip
@@ -306,7 +306,7 @@ def test_rubric_scores_areas_and_counts_unplaced_objects_as_a_zero_group():
     score, per_area = RubricScore(
         [j("table", True, True, True), j("", False, False, False, placed=False)]
     )
-    assert per_area == {"table": 5.0, "(unplaced)": 0.0} and score == pytest.approx(2.5)
+    assert per_area == {"table": 5.0} and score == pytest.approx(2.5)
     assert AreaOfPile("book_2", {"book_2": "book_1", "book_1": "desk"}, {"desk": "flat"}) == "desk"
     assert AreaOfPile("a", {"a": "b", "b": "a"}, {"desk": "flat"}) == ""  # A cycle ends nowhere.
 

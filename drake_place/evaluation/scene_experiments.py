@@ -224,6 +224,9 @@ def SceneRows(records: Sequence[dict], table: str, paper_of) -> list[dict]:
                 for o in r["objects"]:
                     if o.get("failure"):
                         failures[o["failure"]] = failures.get(o["failure"], 0) + 1
+            # From the judged objects of the records (so the rubric can be re-applied).
+            judged = [(Percentages(r["objects"]), RubricScore(r["objects"])[0]) for r in mine]
+            judged = [j if r["objects"] else ({}, 0.0) for j, r in zip(judged, mine, strict=True)]
             scene_rows.append(
                 {
                     "table": table,
@@ -232,10 +235,10 @@ def SceneRows(records: Sequence[dict], table: str, paper_of) -> list[dict]:
                     "trials": len(mine),
                     "objects": mine[0]["num_objects"],
                     "areas": mine[0]["num_areas"],
-                    "stable": _Mean(r["stable"] for r in mine),
-                    "correct": _Mean(r["correct"] for r in mine),
-                    "preferred": _Mean(r["preferred"] for r in mine),
-                    "score": _Mean(r["score"] for r in mine),
+                    "stable": _Mean(p.get("stable", 0.0) for p, _ in judged),
+                    "correct": _Mean(p.get("correct", 0.0) for p, _ in judged),
+                    "preferred": _Mean(p.get("preferred", 0.0) for p, _ in judged),
+                    "score": _Mean(score for _, score in judged),
                     "unplaced": _Mean(len(r["unplaced"]) for r in mine),
                     "failures": failures,
                     "paper": paper_of(method, scene),

@@ -22,7 +22,7 @@ Judging (the paper asked two human raters; here everything is computed):
 - preferred: within 15 degrees of a preferred orientation for that kind.
 - score (0-5), RUBRIC: per area, 5 x the mean over the objects that ended up on it of
   (0.5 if stable + 0.3 if correct + 0.2 if preferred); the scene's score is the mean over the
-  areas that received objects, with the objects left unplaced as one more group scoring 0.
+  areas that received objects, times the fraction of the scene's objects that were placed.
 Objects left unplaced count as neither stable nor correct.
 """
 
@@ -43,8 +43,8 @@ VERTICAL_PRIOR_KINDS = frozenset(
 )
 RUBRIC = (
     "per area, 5 x mean over its objects of (0.5 stable + 0.3 semantically correct + 0.2 "
-    "preferred orientation); scene = mean over areas that received objects, unplaced objects "
-    "forming one more group scoring 0"
+    "preferred orientation); scene = mean over the areas that received objects, times the "
+    "fraction of the scene's objects that were placed"
 )
 STABLE_POINTS, CORRECT_POINTS, PREFERRED_POINTS = 0.5, 0.3, 0.2
 
@@ -187,11 +187,13 @@ def RubricScore(judged: Sequence[dict]) -> tuple[float, dict[str, float]]:
     """(scene score 0-5, per-area scores) by RUBRIC."""
     groups: dict[str, list[float]] = {}
     for j in judged:
-        groups.setdefault(j["area"] if j["placed"] else "(unplaced)", []).append(
-            0.0 if not j["placed"] else ObjectPoints(j)
-        )
+        if j["placed"]:
+            groups.setdefault(j["area"], []).append(ObjectPoints(j))
     per_area = {a: 5.0 * float(np.mean(v)) for a, v in groups.items()}
-    return (float(np.mean(list(per_area.values()))) if per_area else 0.0), per_area
+    if not per_area:
+        return 0.0, per_area
+    placed = sum(len(v) for v in groups.values()) / len(judged)
+    return float(np.mean(list(per_area.values()))) * placed, per_area
 
 
 def Percentages(judged: Sequence[dict]) -> dict[str, float]:
