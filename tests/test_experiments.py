@@ -399,3 +399,17 @@ def test_run_takes_a_table3_trial_scene(tmp_path):
     (obj,) = data["objects"]
     assert obj["name"] == "bowl_1" and obj["candidates"]["perceived"]
     assert data["trials"][0]["seed"] == 4
+
+
+@pytest.mark.slow
+def test_experiment_loading_executed_by_the_arm_records_the_run(tmp_path):
+    out, md, records = tmp_path / "l.json", tmp_path / "l.md", tmp_path / "l.jsonl"
+    argv = ["experiment", "loading", "--scenes", "fridge", "--max-objects", "2", "--execute",
+            "--json", str(out), "--markdown", str(md), "--records", str(records),
+            "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    (record,) = [json.loads(x) for x in records.read_text().splitlines()]
+    assert record["executed"] and record["id"] == "fridge[:2]/ours/executed/0"
+    assert len(record["objects"]) == 2
+    for o in record["objects"]:
+        assert o["stable"] == (o["failure"] is None)
