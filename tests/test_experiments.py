@@ -413,3 +413,17 @@ def test_experiment_loading_executed_by_the_arm_records_the_run(tmp_path):
     assert len(record["objects"]) == 2
     for o in record["objects"]:
         assert o["stable"] == (o["failure"] is None)
+
+
+def test_jobs_run_in_workers_and_a_dying_worker_fails_only_its_own_job():
+    import math
+    import os
+
+    from drake_place.evaluation.trial_workers import RunJobs
+
+    done = {}
+    jobs = [(math.sqrt, (4.0,)), (os._exit, (3,)), (math.sqrt, (-1.0,)), (math.sqrt, (9.0,))]
+    RunJobs(jobs, 2, lambda i, status, value: done.__setitem__(i, (status, value)))
+    assert done[0] == ("ok", 2.0) and done[3] == ("ok", 3.0)
+    assert done[1] == ("error", "the worker died (exit code 3)")
+    assert done[2][0] == "error" and "ValueError" in done[2][1]

@@ -43,6 +43,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--model", type=Path, default=None, help="SESO / our model (default: the shipped one)"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="trials (scenes) run side by side, each in a process of its own (default 1; a "
+        "Table VII apartment takes about 10 GB)",
+    )
     t3 = parser.add_argument_group("table3")
     t3.add_argument(
         "--cells", type=_list, default=None, help="comma-separated cells (default all 10)"
@@ -92,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
     trials = args.trials if args.trials is not None else (10 if args.experiment == "table3" else 1)
     if trials < 1:
         raise UserError(f"--trials {trials}: expected at least 1")
+    if args.workers < 1:
+        raise UserError(f"--workers {args.workers}: expected at least 1")
     if args.seed < 0:
         raise UserError(f"--seed {args.seed}: expected a seed of 0 or more")
     if not args.grasp_offset >= 0.0:
@@ -164,6 +173,7 @@ def _Table3(args, trials: int, records: Path) -> tuple[list[dict], str]:
         models_dir=args.models_dir,
         grasp_offset_m=args.grasp_offset,
         progress=not args.no_progress,
+        workers=args.workers,
     )
     try:
         rows, mine = RunTable3(config)
@@ -209,6 +219,7 @@ def _Scenes(args, trials: int, records: Path) -> tuple[list[dict], str]:
         model=args.model,
         execute=args.execute,
         progress=not args.no_progress,
+        workers=args.workers,
     )
     from station.scenario import ScenarioError
 

@@ -220,6 +220,15 @@ def RunTrial(
     }
 
 
+def RunTrialJob(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float) -> dict:
+    """RunTrial with the model read from `model_path` (for a worker process)."""
+    from drake_place.learning import LoadPlacementModel
+
+    return RunTrial(
+        key, seed, LoadPlacementModel(model_path), model_path, grasp_offset_m=grasp_offset_m
+    )
+
+
 def RecordHead(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float) -> dict:
     """What every trial record starts with: which trial, and the settings it ran with."""
     from station.trial_scenes import ParseCell

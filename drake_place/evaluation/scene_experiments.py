@@ -25,6 +25,7 @@ from drake_place.evaluation.scene_layouts import (
     PlanAndJudge,
     RubricScore,
 )
+from drake_place.evaluation.trial_workers import RunJobs
 
 TABLE7_SCENES = ("office_1", "office_2", "office_3", "apt_1", "apt_2")
 LOADING_TASKS = (
@@ -60,6 +61,7 @@ class SceneConfig:
     model: Path | None = None
     execute: bool = False  # Loading only: carry the plan out with the arm.
     progress: bool = True
+    workers: int = 1  # Scenes run side by side, each in a process of its own (~10 GB for apt_1).
 
 
 def _Id(scene: str, method: str, trial: int, max_objects: int | None, execute: bool) -> str:
@@ -87,7 +89,7 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
     for scene in config.scenes:
         _Load(scene, config.max_objects)  # A bad scene name fails now, not hours in.
     model_path = Path(config.model) if config.model is not None else DefaultModelPath()
-    model = LoadPlacementModelForUser(model_path)
+    LoadPlacementModelForUser(model_path)  # A bad model file fails now, in this process.
     records = TrialRecords(config.records)
     wanted = []
     jobs = []
@@ -102,21 +104,17 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
             wanted += ids.values()
             if any(i not in records.records for i in ids.values()):
                 jobs.append((scene, trial, ids))
-    bar = tqdm(jobs, desc=f"{experiment} scenes", unit="scene", disable=not config.progress)
-    for scene, trial, ids in bar:
-        bar.set_postfix_str(f"{scene} trial {trial}")
-        scenario, source = _Load(scene, config.max_objects)
-        seed = config.seed + trial
-        scenario.random_seed = seed
-        try:
-            if config.execute:
-                results = {"ours": ExecuteScene(scenario, model, seed, source)}
-            else:
-                results = PlanAndJudge(
-                    scenario, model, list(config.methods), seed, source=source, progress=False
-                )
-        except (RuntimeError, ValueError) as e:  # Recorded, and the experiment goes on.
-            results = {m: _ErrorResult(scenario, e) for m in config.methods}
+    bar = tqdm(
+        total=len(jobs), desc=f"{experiment} scenes", unit="scene", disable=not config.progress
+    )
+
+    def done(index: int, status: str, value) -> None:
+        scene, trial, ids = jobs[index]
+        scenario, _ = _Load(scene, config.max_objects)
+        if status == "ok":
+            results = value
+        else:  # Recorded, and the experiment goes on.
+            results = {m: _ErrorResult(scenario, value) for m in config.methods}
         for method, result in results.items():
             if ids[method] in records.records:
                 continue
@@ -127,7 +125,7 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
                     "scene": scene,
                     "method": method,
                     "trial": trial,
-                    "seed": seed,
+                    "seed": config.seed + trial,
                     "max_objects": config.max_objects,
                     "model_file": str(model_path),
                     "executed": config.execute,
@@ -136,7 +134,39 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
                     **result,
                 }
             )
+        bar.update()
+        bar.set_postfix_str(f"{scene} trial {trial}")
+
+    work = [
+        (
+            SceneJob,
+            (scene, config.max_objects, config.seed + trial, str(model_path),
+             list(config.methods), config.execute),
+        )
+        for scene, trial, _ in jobs
+    ]  # fmt: skip
+    RunJobs(work, config.workers, done)
+    bar.close()
     return [records.records[i] for i in wanted if i in records.records]
+
+
+def SceneJob(
+    scene: str,
+    max_objects: int | None,
+    seed: int,
+    model_path: str,
+    methods: list[str],
+    execute: bool,
+) -> dict[str, dict]:
+    """One scene's results per method (for a worker process): planned and judged, or executed."""
+    from drake_place.learning import LoadPlacementModel
+
+    model = LoadPlacementModel(model_path)
+    scenario, source = _Load(scene, max_objects)
+    scenario.random_seed = seed
+    if execute:
+        return {"ours": ExecuteScene(scenario, model, seed, source)}
+    return PlanAndJudge(scenario, model, methods, seed, source=source, progress=False)
 
 
 class _Key:

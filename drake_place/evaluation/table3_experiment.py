@@ -26,11 +26,12 @@ from drake_place.evaluation.robot_trials import (
     MODELS,
     MODES,
     ErrorRecord,
-    RunTrial,
+    RunTrialJob,
     Table3Rows,
     TrialKey,
     TrialRecords,
 )
+from drake_place.evaluation.trial_workers import RunJobs
 
 TITLE = "Table III: single-object robot trials (simulated PANDA, Kinect)"
 
@@ -48,6 +49,7 @@ class Table3Config:
     models_dir: Path = Path("out/experiments/models")
     grasp_offset_m: float = DEFAULT_GRASP_OFFSET_M
     progress: bool = True
+    workers: int = 1  # Trials run side by side, each in a process of its own.
     notes: list[str] = field(default_factory=list)
 
 
@@ -109,23 +111,32 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
                 seed=config.seed,
                 progress=config.progress,
             )
-    bar = tqdm(todo, desc="table3 trials", unit="trial", disable=not config.progress)
-    for key in bar:
-        bar.set_postfix_str(key.Id())
-        if key.model == "SESO":
-            model, path = seso, seso_path
-        else:
-            model, path = neno[key.cell]
+    paths = {
+        key.Id(): str(seso_path) if key.model == "SESO" else str(neno[key.cell][1]) for key in todo
+    }
+    bar = tqdm(total=len(todo), desc="table3 trials", unit="trial", disable=not config.progress)
+
+    def done(index: int, status: str, value) -> None:
+        key = todo[index]
         seed = config.seed + key.trial
-        try:
-            record = RunTrial(key, seed, model, str(path), grasp_offset_m=config.grasp_offset_m)
-        except (RuntimeError, ValueError) as e:  # Recorded, and the experiment goes on.
-            record = ErrorRecord(key, seed, str(path), config.grasp_offset_m, e)
+        if status == "ok":
+            record = value
+        else:  # Recorded, and the experiment goes on.
+            record = ErrorRecord(key, seed, paths[key.Id()], config.grasp_offset_m, value)
         if key.model == "SESO":
             record["seso_pair_in_training"] = seen_pair[key.cell]
         else:
             record["dataset_digest"] = digest
         records.Append(record)
+        bar.update()
+        bar.set_postfix_str(key.Id())
+
+    jobs = [
+        (RunTrialJob, (key, config.seed + key.trial, paths[key.Id()], config.grasp_offset_m))
+        for key in todo
+    ]
+    RunJobs(jobs, config.workers, done)
+    bar.close()
     mine = records.Of(keys)
     rows = Table3Rows(mine, list(config.cells), Table3Figure)
     return rows, mine
