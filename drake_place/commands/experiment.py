@@ -187,6 +187,7 @@ def _Scenes(args, trials: int, records: Path) -> tuple[list[dict], str]:
     from drake_place.evaluation.paper_figures import Table7Figure
     from drake_place.evaluation.robot_trials import RecordsError
     from drake_place.evaluation.scene_experiments import (
+        LOADING_NOTES,
         LOADING_TASKS,
         SCENE_NOTES,
         TABLE7_SCENES,
@@ -235,4 +236,4 @@ def _Scenes(args, trials: int, records: Path) -> tuple[list[dict], str]:
         title = "Multi-object loading tasks (Fig. 10, 12, 13)" + (
             ", carried out by the arm" if args.execute else ""
         )
-    return rows, SceneMarkdown(title, rows, SCENE_NOTES)
+    return rows, SceneMarkdown(title, rows, SCENE_NOTES if table7 else LOADING_NOTES)

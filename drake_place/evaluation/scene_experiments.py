@@ -340,3 +340,9 @@ SCENE_NOTES = [
     "as neither stable nor correct.",
     "Averages are the mean over the scenes (the paper's Average column).",
 ]
+LOADING_NOTES = [
+    "Our method only (the paper shows these tasks as figures, without baselines): the scene's "
+    "perceived clouds, the learnt scores and the placement program; with --execute the arm "
+    "carries the plan out and the outcomes are measured after the run.",
+    *SCENE_NOTES[1:],
+]
