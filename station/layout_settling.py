@@ -58,6 +58,7 @@ class SettledObject:
     still: bool
     supported: bool  # Touches its planned base at the end.
     stable: bool
+    simulated: bool = True  # False: its group's simulation failed (raised, or went NaN).
 
     def to_dict(self) -> dict:
         return {
@@ -107,6 +108,22 @@ def SettleLayout(
     return [settled[n] for n in X_WO]
 
 
+def Piles(names: Sequence[str], bases: Mapping[str, str]) -> list[list[str]]:
+    """`names` split into piles: each object with whatever it stands on, down to the bottom."""
+
+    def bottom(name: str) -> str:
+        seen = set()
+        while bases.get(name, "") in names and name not in seen:
+            seen.add(name)
+            name = bases[name]
+        return name
+
+    piles: dict[str, list[str]] = {}
+    for name in names:
+        piles.setdefault(bottom(name), []).append(name)
+    return list(piles.values())
+
+
 def _SettleGroup(scenario, X_WO, bases, params, files) -> list[SettledObject]:
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(scenario.plant_config, builder)
@@ -132,6 +149,10 @@ def _SettleGroup(scenario, X_WO, bases, params, files) -> list[SettledObject]:
         simulator.AdvanceTo(max(params.settle_s - params.window_s, 0.0))
         before = {n: b.EvalPoseInWorld(plant_context).GetAsMatrix4() for n, b in bodies.items()}
         simulator.AdvanceTo(params.settle_s)
+        failed = not all(
+            np.all(np.isfinite(b.EvalPoseInWorld(plant_context).GetAsMatrix4()))
+            for b in bodies.values()
+        )
     except RuntimeError:
         failed = True
         before = {n: np.full((4, 4), np.nan) for n in bodies}
@@ -177,6 +198,7 @@ def _SettleGroup(scenario, X_WO, bases, params, files) -> list[SettledObject]:
                 still,
                 supported,
                 stable,
+                simulated=not failed,
             )
         )
     return out

@@ -427,3 +427,11 @@ def test_jobs_run_in_workers_and_a_dying_worker_fails_only_its_own_job():
     assert done[0] == ("ok", 2.0) and done[3] == ("ok", 3.0)
     assert done[1] == ("error", "the worker died (exit code 3)")
     assert done[2][0] == "error" and "ValueError" in done[2][1]
+
+
+def test_piles_group_each_object_with_what_it_stands_on():
+    from station.layout_settling import Piles
+
+    bases = {"b": "a", "a": "table", "c": "table", "d": "c", "e": "d"}
+    piles = sorted(sorted(p) for p in Piles(["a", "b", "c", "d", "e"], bases))
+    assert piles == [["a", "b"], ["c", "d", "e"]]

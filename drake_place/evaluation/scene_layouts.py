@@ -109,7 +109,7 @@ def JudgeLayout(scenario, plan, not_perceived: Sequence[str] = ()) -> list[dict]
     settled in simulation, and its failure class: perception (in `not_perceived`), program
     (left unplaced), unstable (placed, did not stand), or None."""
     from station.control.controller import ObjectAssets
-    from station.layout_settling import SettleLayout
+    from station.layout_settling import Piles, SettleLayout
     from station.library import LoadLibrary
 
     library = LoadLibrary()
@@ -128,6 +128,13 @@ def JudgeLayout(scenario, plan, not_perceived: Sequence[str] = ()) -> list[dict]
     settled = {
         s.name: s for s in SettleLayout(scenario, poses, bases, groups=list(by_area.values()))
     }
+    # An area whose simulation failed (one object started deep in another and the contact
+    # solver gave up): its piles again, each in a simulation of its own.
+    for group in by_area.values():
+        if any(not settled[n].simulated for n in group):
+            piles = Piles(group, bases)
+            again = SettleLayout(scenario, {n: poses[n] for n in group}, bases, groups=piles)
+            settled |= {s.name: s for s in again}
     judged = []
     for o in scenario.objects:
         asset = assets[o.name]
