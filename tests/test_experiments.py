@@ -336,6 +336,10 @@ def test_experiment_table7_runs_resumes_and_keeps_the_contract(tmp_path, capsys)
     assert main(argv) == 0  # Everything recorded: nothing runs again.
     assert records.read_text().splitlines() == lines
     assert json.loads(out.read_text())["rows"] == rows
+    more = [a if a != "office_2" else "office_2,office_3" for a in argv] + ["--tabulate-only"]
+    assert main(more) == 0  # office_3 is not recorded: left out, not run.
+    assert records.read_text().splitlines() == lines
+    assert json.loads(out.read_text())["rows"] == rows
 
 
 def test_experiment_table3_one_raw_trial_is_recorded_and_classified(tmp_path):

@@ -44,6 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument(
+        "--tabulate-only",
+        action="store_true",
+        help="compute the tables from the records as they are and run nothing (trials not "
+        "recorded yet are left out of the rows; each row says how many it holds)",
+    )
+    parser.add_argument(
         "--workers",
         type=int,
         default=1,
@@ -151,7 +157,7 @@ def _Table3(args, trials: int, records: Path) -> tuple[list[dict], str]:
         if bad or not values:
             raise UserError(f"{flag} {','.join(values)}: expected some of {','.join(allowed)}")
     dataset = None
-    if "NENO" in args.models:
+    if "NENO" in args.models and not args.tabulate_only:
         try:
             per_pair = args.placements_per_pair
             if per_pair is None and args.dataset == DEFAULT_DATASET:
@@ -174,6 +180,7 @@ def _Table3(args, trials: int, records: Path) -> tuple[list[dict], str]:
         grasp_offset_m=args.grasp_offset,
         progress=not args.no_progress,
         workers=args.workers,
+        run=not args.tabulate_only,
     )
     try:
         rows, mine = RunTable3(config)
@@ -221,6 +228,7 @@ def _Scenes(args, trials: int, records: Path) -> tuple[list[dict], str]:
         execute=args.execute,
         progress=not args.no_progress,
         workers=args.workers,
+        run=not args.tabulate_only,
     )
     from station.scenario import ScenarioError
 

@@ -61,6 +61,7 @@ class SceneConfig:
     model: Path | None = None
     execute: bool = False  # Loading only: carry the plan out with the arm.
     progress: bool = True
+    run: bool = True  # False: tabulate the records as they are.
     workers: int = 1  # Scenes run side by side, each in a process of its own (~10 GB for apt_1).
 
 
@@ -102,7 +103,7 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
                 expected = {"seed": config.seed + trial, "model_file": str(model_path)}
                 records.CheckReusable(_Key(i), expected)
             wanted += ids.values()
-            if any(i not in records.records for i in ids.values()):
+            if config.run and any(i not in records.records for i in ids.values()):
                 jobs.append((scene, trial, ids))
     bar = tqdm(
         total=len(jobs), desc=f"{experiment} scenes", unit="scene", disable=not config.progress

@@ -50,6 +50,7 @@ class Table3Config:
     grasp_offset_m: float = DEFAULT_GRASP_OFFSET_M
     progress: bool = True
     workers: int = 1  # Trials run side by side, each in a process of its own.
+    run: bool = True  # False: tabulate the records as they are.
     notes: list[str] = field(default_factory=list)
 
 
@@ -74,6 +75,9 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
     cells = [ParseCell(c) for c in config.cells]
     records = TrialRecords(config.records)
     keys = _Keys(config)
+    if not config.run:
+        mine = records.Of(keys)
+        return Table3Rows(mine, list(config.cells), Table3Figure), mine
     todo = [k for k in keys if k not in records]
     seso_path = config.seso_model
     seso = None
