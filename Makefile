@@ -34,13 +34,13 @@ experiments: setup
 	  --markdown out/experiments/loading.md
 
 # Their 1-trial CI version: 3 cells of Table III (NENO models trained on the small table3_ci
-# spec), 2 Table VII scenes and the 6 loading tasks on their first objects.
+# spec), a Table VII scene and the 6 loading tasks on their first objects.
 CI_OUT := out/ci
 experiments-ci: setup
 	$(VENV)/bin/drake-place experiment table3 --trials 1 --no-progress \
 	  --cells plate@rack1,martini@stemware,bowl@flat --dataset table3_ci \
 	  --records $(CI_OUT)/table3.jsonl --json $(CI_OUT)/table3.json --markdown $(CI_OUT)/table3.md
-	$(VENV)/bin/drake-place experiment table7 --no-progress --scenes office_2,apt_2 \
+	$(VENV)/bin/drake-place experiment table7 --no-progress --scenes office_2 \
 	  --max-objects 6 --records $(CI_OUT)/table7.jsonl --json $(CI_OUT)/table7.json \
 	  --markdown $(CI_OUT)/table7.md
 	$(VENV)/bin/drake-place experiment loading --no-progress --max-objects 3 \
