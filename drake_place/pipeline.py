@@ -217,10 +217,6 @@ class PipelineDiagram:
     seconds: dict[str, float] = field(default_factory=dict)
 
 
-def _settings(motion_settings) -> dict:
-    return {} if motion_settings is None else {"settings": motion_settings}
-
-
 def BuildPipeline(
     scenario: Scenario,
     model,
@@ -243,7 +239,7 @@ def BuildPipeline(
     the PlacementVerifier; `known_models` scores the station's models registered to what
     was perceived (perception.known_models) instead of the perceived clouds;
     `motion_settings` (station.control.controller.MotionSettings) tune the controller."""
-    from station.control.controller import PickAndPlaceController
+    from station.control.controller import DEFAULT_MOTION_SETTINGS, PickAndPlaceController
     from station.control.diagram import ConnectController
 
     seconds = {}
@@ -298,7 +294,9 @@ def BuildPipeline(
     to_tasks = builder.AddSystem(PlanToTasks(alternatives, heights))
     to_tasks.set_name("plan_to_tasks")
     controller = builder.AddSystem(
-        PickAndPlaceController(scenario, [], seed=seed, **_settings(motion_settings))
+        PickAndPlaceController(
+            scenario, [], seed=seed, settings=motion_settings or DEFAULT_MOTION_SETTINGS
+        )
     )
     controller.set_name("pick_and_place_controller")
     segments = perception.GetOutputPort("segments")

@@ -104,9 +104,9 @@ def test_records_made_with_other_settings_are_refused(tmp_path):
     records = TrialRecords(tmp_path / "r.jsonl")
     key = TrialKey("bowl@flat", "SESO", "raw", 0)
     records.Append({"id": key.Id(), "seed": 0, "grasp_offset_m": 0.005})
-    records.CheckReusable(key, {"seed": 0, "grasp_offset_m": 0.005, "model_file": "m.npz"})
+    records.CheckReusable(key.Id(), {"seed": 0, "grasp_offset_m": 0.005, "model_file": "m.npz"})
     with pytest.raises(RecordsError, match="recorded with seed 0, not 7"):
-        records.CheckReusable(key, {"seed": 7})
+        records.CheckReusable(key.Id(), {"seed": 7})
 
 
 def test_a_run_summary_lists_objects_never_perceived_as_unplaced():

@@ -100,16 +100,16 @@ class TrialRecords:
             os.fsync(f.fileno())
         self.records[record["id"]] = record
 
-    def CheckReusable(self, key: TrialKey, expected: dict) -> None:
-        """Raises RecordsError when the record of `key` was made with other settings
+    def CheckReusable(self, record_id: str, expected: dict) -> None:
+        """Raises RecordsError when the record `record_id` was made with other settings
         (`expected`: field -> value; fields the record lacks are not compared)."""
-        record = self.records.get(key.Id())
+        record = self.records.get(record_id)
         if record is None:
             return
         for name, value in expected.items():
             if name in record and record[name] != value:
                 raise RecordsError(
-                    f"{self.path}: trial {key.Id()} was recorded with {name} "
+                    f"{self.path}: trial {record_id} was recorded with {name} "
                     f"{record[name]!r}, not {value!r}; give another --records file (or remove "
                     "this one) to run with these settings"
                 )

@@ -87,8 +87,8 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
     if config.execute and list(config.methods) != ["ours"]:
         raise ValueError("executing a scene runs our method only (methods: ours)")
     config.scenes = list(dict.fromkeys(config.scenes))
-    for scene in config.scenes:
-        _Load(scene, config.max_objects)  # A bad scene name fails now, not hours in.
+    # Loaded now, so that a bad scene name fails before hours of work.
+    scenarios = {scene: _Load(scene, config.max_objects)[0] for scene in config.scenes}
     model_path = Path(config.model) if config.model is not None else DefaultModelPath()
     LoadPlacementModelForUser(model_path)  # A bad model file fails now, in this process.
     records = TrialRecords(config.records)
@@ -101,7 +101,7 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
             }
             for i in ids.values():
                 expected = {"seed": config.seed + trial, "model_file": str(model_path)}
-                records.CheckReusable(_Key(i), expected)
+                records.CheckReusable(i, expected)
             wanted += ids.values()
             if config.run and any(i not in records.records for i in ids.values()):
                 jobs.append((scene, trial, ids))
@@ -111,7 +111,7 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
 
     def done(index: int, status: str, value) -> None:
         scene, trial, ids = jobs[index]
-        scenario, _ = _Load(scene, config.max_objects)
+        scenario = scenarios[scene]
         if status == "ok":
             results = value
         else:  # Recorded, and the experiment goes on.
@@ -168,16 +168,6 @@ def SceneJob(
     if execute:
         return {"ours": ExecuteScene(scenario, model, seed, source)}
     return PlanAndJudge(scenario, model, methods, seed, source=source, progress=False)
-
-
-class _Key:
-    """A record id, for TrialRecords.CheckReusable."""
-
-    def __init__(self, record_id: str):
-        self._id = record_id
-
-    def Id(self) -> str:
-        return self._id
 
 
 def _ErrorResult(scenario, error) -> dict:

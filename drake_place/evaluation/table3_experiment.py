@@ -101,7 +101,7 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
             expected["model_file"] = str(seso_path)
         else:
             expected["dataset_digest"] = digest
-        records.CheckReusable(key, expected)
+        records.CheckReusable(key.Id(), expected)
     if "NENO" in config.models:
         # Trained (or loaded) only for the cells with NENO trials left to run.
         for cell in cells:
