@@ -53,9 +53,15 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--trials {args.trials}: expected at least 1")
     for flag, path in (("--json", args.json), ("--html", args.html), ("--diagram", args.diagram)):
         CheckWritable(path, flag)
-    scenario, source = LoadRunScenario(args.scenario, args.scenario_text, args.seed)
-    if args.robot is not None and args.robot != scenario.robot.kind:
-        SwapRobot(scenario, args.robot)
+
+    def TrialScenario(seed: int):
+        """(scenario, source) of one trial: a Table III scene is drawn anew for its seed."""
+        scenario, source = LoadRunScenario(args.scenario, args.scenario_text, seed)
+        if args.robot is not None and args.robot != scenario.robot.kind:
+            SwapRobot(scenario, args.robot)
+        return scenario, source
+
+    scenario, source = TrialScenario(args.seed)
     model = LoadPlacementModelForUser(args.model)
     use_meshcat = not args.no_meshcat and (args.html is not None or args.step)
     meshcat = StartMeshcat(args.port) if use_meshcat else None
@@ -64,10 +70,8 @@ def run(args: argparse.Namespace) -> int:
     trials = []
     for trial in range(args.trials):
         seed = args.seed + trial
-        if args.scenario.startswith(TRIAL_PREFIX):  # Each trial's own start pose.
-            trial_scenario, _ = LoadRunScenario(args.scenario, args.scenario_text, seed)
-            if args.robot is not None and args.robot != trial_scenario.robot.kind:
-                SwapRobot(trial_scenario, args.robot)
+        if trial > 0 and args.scenario.startswith(TRIAL_PREFIX):  # Its own start pose.
+            trial_scenario, _ = TrialScenario(seed)
         else:
             trial_scenario = copy.deepcopy(scenario)
         trial_scenario.random_seed = seed
