@@ -27,13 +27,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default="", help="run benchmarks whose name contains this")
     args = parser.parse_args(argv)
+    from drake_place.json_output import RunRecord
+
+    run = RunRecord()
     for module in _modules():
         for bench in module.BENCHMARKS:
             if args.only and args.only not in bench.__name__:
                 continue
             for row in bench():
                 baseline = row.get("baseline")
-                row["ratio"] = row["value"] / baseline if baseline else None
+                row["ratio"] = row["value"] / baseline if baseline and row["value"] else None
+                row["run"] = run
                 print(json.dumps(row), flush=True)
     return 0
 

@@ -58,3 +58,32 @@ def EmitJson(target: str | Path, data: dict | list) -> None:
         print(json.dumps(data, indent=2))
     else:
         print(f"wrote {WriteJson(Path(target), data)}")
+
+
+def RunRecord() -> dict:
+    """What made a result: `{"command": the command line, "commit": the checkout's git commit
+    (with "-dirty" when it has uncommitted changes; None outside a git checkout)}`."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    commit = None
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
+        commit += "-dirty" if dirty else ""
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    return {"command": " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]), "commit": commit}

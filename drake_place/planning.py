@@ -109,10 +109,13 @@ def PlanScenario(
     scorer_config=None,
     source: str = "scenario",
     progress: bool = True,
+    workers: int = 1,
+    scheduler: str | None = None,
 ) -> ScenarioPlan:
     """Perceives the scenario's objects and areas with its Kinects, scores every candidate and
     solves the placement program. Objects are reported by their model frames, whose start poses
-    the scenario gives."""
+    the scenario gives. `workers` local processes, or the dask cluster at `scheduler`, score
+    the objects in parallel (the same plan)."""
     from pydrake.math import RigidTransform
 
     from drake_place.perception.perceive import PerceiveScenario
@@ -137,15 +140,19 @@ def PlanScenario(
         if s.kind == OBJECT
     ]
     areas = [AreaCloud(s.name, s.cloud) for s in perception.segments if s.kind == AREA]
+    missing = tuple(perception.missing)
     if not objects:
         raise UserError(f"{source}: no object was perceived (missing: {list(perception.missing)})")
     if not areas:
         raise UserError(f"{source}: no placing area was perceived")
     config = scorer_config or ScorerConfig(seed=0 if seed is None else seed)
     start = time.perf_counter()
-    scored = ScorePlacements(objects, areas, model, config, progress=progress)
+    del perception  # Its images and station are not needed any more.
+    scored = ScorePlacements(
+        objects, areas, model, config, progress=progress, workers=workers, scheduler=scheduler
+    )
     seconds["scoring"] = time.perf_counter() - start
     start = time.perf_counter()
     plan = SolveRanked(scored.ranked, solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)
     seconds["program"] = time.perf_counter() - start
-    return ScenarioPlan(plan, scored.ranked, seconds, tuple(perception.missing), tuple(objects))
+    return ScenarioPlan(plan, scored.ranked, seconds, missing, tuple(objects))

@@ -36,7 +36,6 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.ndimage import maximum_filter
-from scipy.spatial import cKDTree
 
 from drake_place.cloud import Cloud, CloudError
 
@@ -71,6 +70,39 @@ def CheckedConfigurations(configurations: Sequence[int] | None) -> list[int]:
     if any(not 0 <= j < NUM_CONFIGURATIONS for j in configurations):
         raise ValueError(f"configurations must be in 0..23, got {configurations}")
     return configurations
+
+
+def DistinctConfigurations(
+    object_cloud: Cloud,
+    configurations: Sequence[int] | None = None,
+    tolerance_m: float = 0.004,
+    max_points: int = 600,
+) -> list[int]:
+    """The configurations (of `configurations`, default all 24) that give distinct shapes: a
+    configuration whose rotated cloud, centred, coincides with that of an earlier one (the 95th
+    percentile of the nearest-point distances, both ways, below `tolerance_m`) is a symmetric
+    duplicate (a can turned about its axis, a plate face down when only its rim was seen): it
+    has the same footprint and the same features, so one of them is enough. The comparison uses
+    an evenly strided subset of at most `max_points` points."""
+    from scipy.spatial import cKDTree
+
+    configurations = CheckedConfigurations(configurations)
+    object_cloud.require_valid("object cloud")
+    xyz = object_cloud.xyz[:: max(1, len(object_cloud) // max_points)]
+    xyz = xyz - xyz.mean(axis=0)
+    rotations = _cube_rotations()
+    kept: list[tuple[int, np.ndarray, cKDTree]] = []
+    for j in configurations:
+        p = xyz @ rotations[j].T
+        tree = cKDTree(p)
+        if not any(
+            np.percentile(tree_k.query(p)[0], 95) < tolerance_m
+            and np.percentile(tree.query(p_k)[0], 95) < tolerance_m
+            for _, p_k, tree_k in kept
+            if np.allclose(np.ptp(p_k, axis=0), np.ptp(p, axis=0), atol=tolerance_m)
+        ):
+            kept.append((j, p, tree))
+    return [j for j, _, _ in kept]
 
 
 def MakeTransform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -191,17 +223,21 @@ class _HeightMap:
     top: np.ndarray  # (nx, ny) highest base z per column; -inf where empty.
     top_3x3: np.ndarray  # (nx, ny) highest base z over the 3 x 3 neighbourhood.
 
-    def Lookup(self, xy: np.ndarray, table: np.ndarray) -> np.ndarray:
-        """The table's value in the column of each point xy (..., 2); -inf outside the map
-        (points outside read its outermost ring, empty in both tables by construction)."""
-        nx, ny = table.shape
+    def FlatIndex(self, xy: np.ndarray) -> np.ndarray:
+        """The flat column index of each point xy (..., 2), clamped to the map (points outside
+        read its outermost ring, empty in both tables by construction)."""
+        nx, ny = self.top.shape
         i = np.clip(
             ((xy[..., 0] - self.origin[0]) / self.column_size_m).astype(np.int64), 0, nx - 1
         )
         j = np.clip(
             ((xy[..., 1] - self.origin[1]) / self.column_size_m).astype(np.int64), 0, ny - 1
         )
-        return table.reshape(-1).take(i * ny + j)
+        return i * ny + j
+
+    def Lookup(self, xy: np.ndarray, table: np.ndarray) -> np.ndarray:
+        """The table's value in the column of each point xy (..., 2); -inf outside the map."""
+        return table.reshape(-1).take(self.FlatIndex(xy))
 
 
 def _MakeHeightMap(base_xyz: np.ndarray, column_size_m: float) -> _HeightMap:
@@ -215,21 +251,89 @@ def _MakeHeightMap(base_xyz: np.ndarray, column_size_m: float) -> _HeightMap:
     return _HeightMap(origin, column_size_m, top, top_3x3)
 
 
-def _Penetrates(
-    p_WO: np.ndarray,
-    base_xyz: np.ndarray,
-    base_xy_tree: cKDTree,
-    contact_radius_m: float,
-    tolerance_m: float,
-) -> bool:
-    """True when a base point within `contact_radius_m` horizontally of an object point p_WO
-    (k, 3) lies above it by more than `tolerance_m`."""
-    for p, near in zip(
-        p_WO, base_xy_tree.query_ball_point(p_WO[:, :2], contact_radius_m), strict=True
-    ):
-        if near and base_xyz[near, 2].max() > p[2] + tolerance_m:
-            return True
-    return False
+@dataclass(frozen=True)
+class _DiskBuckets:
+    """The base points bucketed in square XY cells of side `radius_m`, so that every base point
+    within `radius_m` horizontally of a point lies in the 3 x 3 cells around it."""
+
+    origin: np.ndarray  # (2,) XY of the corner of cell (0, 0).
+    radius_m: float
+    shape: tuple[int, int]
+    xyz: np.ndarray  # (n, 3) base points sorted by cell.
+    starts: np.ndarray  # (nx * ny + 1,) start of each cell in `xyz`.
+
+    def HighestAbove(self, q: np.ndarray, owner: np.ndarray, n_owners: int, tolerance_m: float):
+        """(n_owners,) bool: whether some base point within `radius_m` horizontally of a query
+        point q (k, 3) lies above it by more than `tolerance_m`, per owner (k,) of the points."""
+        hit = np.zeros(n_owners, dtype=bool)
+        if not len(q):
+            return hit
+        nx, ny = self.shape
+        cell = np.floor((q[:, :2] - self.origin) / self.radius_m).astype(np.int64)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                i, j = cell[:, 0] + di, cell[:, 1] + dj
+                valid = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+                key = np.where(valid, i * ny + j, 0)
+                begin = self.starts[key]
+                length = np.where(valid, self.starts[key + 1] - begin, 0)
+                total = int(length.sum())
+                if not total:
+                    continue
+                query = np.repeat(np.arange(len(q)), length)
+                position = np.repeat(begin - (np.cumsum(length) - length), length) + np.arange(
+                    total
+                )
+                b, p = self.xyz[position], q[query]
+                d2 = (b[:, 0] - p[:, 0]) ** 2 + (b[:, 1] - p[:, 1]) ** 2
+                above = (d2 <= self.radius_m**2) & (b[:, 2] > p[:, 2] + tolerance_m)
+                hit[owner[query[above]]] = True
+        return hit
+
+
+def _MakeDiskBuckets(base_xyz: np.ndarray, radius_m: float) -> _DiskBuckets:
+    origin = base_xyz[:, :2].min(axis=0) - radius_m
+    ij = np.floor((base_xyz[:, :2] - origin) / radius_m).astype(np.int64)
+    shape = (int(ij[:, 0].max()) + 2, int(ij[:, 1].max()) + 2)
+    key = ij[:, 0] * shape[1] + ij[:, 1]
+    order = np.argsort(key, kind="stable")
+    starts = np.searchsorted(key[order], np.arange(shape[0] * shape[1] + 1))
+    return _DiskBuckets(origin, radius_m, shape, base_xyz[order], starts)
+
+
+@dataclass(frozen=True)
+class BaseSurface:
+    """What lowering and the penetration test need of a base cloud (points in W), computed once
+    per base and reused for every object placed on it: its height map of `column_size_m`
+    columns and its points bucketed for the contact-radius test."""
+
+    xyz: np.ndarray
+    column_size_m: float
+    contact_radius_m: float
+    height_map: _HeightMap = field(repr=False)
+    buckets: _DiskBuckets = field(repr=False)
+
+    @staticmethod
+    def Make(
+        base_cloud: Cloud, column_size_m: float = 0.005, contact_radius_m: float | None = None
+    ) -> BaseSurface:
+        base_cloud.require_valid("base cloud")
+        if not column_size_m > 0:
+            raise ValueError(f"column_size_m must be positive, got {column_size_m}")
+        contact_radius_m = column_size_m if contact_radius_m is None else contact_radius_m
+        if not 0 < contact_radius_m <= column_size_m:
+            raise ValueError(
+                f"contact_radius_m must be in (0, column_size_m = {column_size_m}], "
+                f"got {contact_radius_m}"
+            )
+        xyz = base_cloud.xyz
+        return BaseSurface(
+            xyz,
+            column_size_m,
+            contact_radius_m,
+            _MakeHeightMap(xyz, column_size_m),
+            _MakeDiskBuckets(xyz, contact_radius_m),
+        )
 
 
 def _LowerOnto(
@@ -241,16 +345,91 @@ def _LowerOnto(
     than a neighbouring column's top by more than `tolerance_m` (the only ones a base point
     within one column can penetrate)."""
     shift_xy = locations - p_rotated[:, :2].mean(axis=0)
-    placed_xy = p_rotated[None, :, :2] + shift_xy[:, None, :]
-    top = height_map.Lookup(placed_xy, height_map.top)
+    index = height_map.FlatIndex(p_rotated[None, :, :2] + shift_xy[:, None, :])
+    top = height_map.top.reshape(-1).take(index)
     with np.errstate(invalid="ignore"):
         z = np.max(top - p_rotated[None, :, 2], axis=1)
     z[~np.isfinite(z)] = np.nan
     with np.errstate(invalid="ignore"):
         low = p_rotated[None, :, 2] + z[:, None] < (
-            height_map.Lookup(placed_xy, height_map.top_3x3) - tolerance_m
+            height_map.top_3x3.reshape(-1).take(index) - tolerance_m
         )
     return np.column_stack([shift_xy, z]), low
+
+
+def _LowerOntoByColumns(
+    p_rotated: np.ndarray,
+    whole: np.ndarray,
+    fraction: np.ndarray,
+    height_map: _HeightMap,
+    tolerance_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`_LowerOnto` for shifts that share one offset `fraction` (2,) within a column, `whole`
+    (L, 2) columns apart (a regular grid whose spacing is a whole number of columns): the
+    object's points then fall into one pattern of columns, moved by whole columns, so lowering
+    needs only each column's lowest point, and only the points of columns whose lowest point is
+    low are tested. Returns the heights z (L,) (NaN: nothing below) and the (candidate, point)
+    pairs of the low points."""
+    nx, ny = height_map.top.shape
+    column = np.floor(p_rotated[:, :2] / height_map.column_size_m + fraction).astype(np.int64)
+    keys, point_column = np.unique(column, axis=0, return_inverse=True)
+    point_column = point_column.reshape(-1)
+    lowest = np.full(len(keys), np.inf)
+    np.minimum.at(lowest, point_column, p_rotated[:, 2])
+    i = np.clip(keys[None, :, 0] + whole[:, None, 0], 0, nx - 1)
+    j = np.clip(keys[None, :, 1] + whole[:, None, 1], 0, ny - 1)
+    index = i * ny + j  # (L, C)
+    with np.errstate(invalid="ignore"):
+        z = np.max(height_map.top.reshape(-1).take(index) - lowest[None], axis=1)
+    z[~np.isfinite(z)] = np.nan
+    ceiling = height_map.top_3x3.reshape(-1).take(index) - tolerance_m  # (L, C)
+    with np.errstate(invalid="ignore"):
+        candidate, col = np.nonzero(lowest[None] + z[:, None] < ceiling)
+    # The points of the low columns, grouped by column, each tested against its ceiling.
+    order = np.argsort(point_column, kind="stable")
+    starts = np.searchsorted(point_column[order], np.arange(len(keys) + 1))
+    length = starts[col + 1] - starts[col]
+    rows = np.repeat(np.arange(len(col)), length)
+    offset = np.repeat(starts[col] - (np.cumsum(length) - length), length)
+    point = order[offset + np.arange(int(length.sum()))]
+    candidate = candidate[rows]
+    low = p_rotated[point, 2] + z[candidate] < ceiling[candidate, col[rows]]
+    return z, candidate[low], point[low]
+
+
+def _ColumnShifts(shift_xy: np.ndarray, height_map: _HeightMap):
+    """(whole (L, 2), fraction (2,)) when every shift (L, 2) has the same offset within a column
+    (to 1e-6 of a column): shift = origin + column_size * (whole + fraction); else None."""
+    u = (shift_xy - height_map.origin) / height_map.column_size_m
+    fraction = u[0] - np.floor(u[0])
+    whole = np.round(u - fraction)
+    if not len(u) or np.max(np.abs(u - fraction - whole)) > 1e-6:
+        return None
+    return whole.astype(np.int64), fraction
+
+
+def _LowerAndTest(
+    p_rotated: np.ndarray, locations: np.ndarray, surface: BaseSurface, tolerance_m: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """The rotated object (points p_rotated (n, 3)) centred over each XY location (L, 2) and
+    lowered onto the base: the translations p_WO (L, 3), the indices of the locations where it
+    lands without penetrating the base (no base point within the contact radius of a point
+    lower than a neighbouring column's top above it by more than `tolerance_m`), and how many
+    of the landing ones penetrate."""
+    height_map = surface.height_map
+    shift_xy = locations - p_rotated[:, :2].mean(axis=0)
+    shifts = _ColumnShifts(shift_xy, height_map)
+    if shifts is None:
+        p_WO, low = _LowerOnto(p_rotated, locations, height_map, tolerance_m)
+        candidate, point = np.nonzero(low & np.isfinite(p_WO[:, 2])[:, None])
+    else:
+        z, candidate, point = _LowerOntoByColumns(p_rotated, *shifts, height_map, tolerance_m)
+        p_WO = np.column_stack([shift_xy, z])
+    landed = np.isfinite(p_WO[:, 2])
+    q = p_rotated[point] + p_WO[candidate]
+    penetrates = surface.buckets.HighestAbove(q, candidate, len(p_WO), tolerance_m)
+    keep = np.flatnonzero(landed & ~penetrates)
+    return p_WO, keep, int(np.count_nonzero(landed & penetrates))
 
 
 def SamplePlacements(
@@ -267,64 +446,50 @@ def SamplePlacements(
     penetration_tolerance_m: float = 0.001,
     object_index: int = 0,
     base_index: int = 0,
+    locations: np.ndarray | None = None,
+    surface: BaseSurface | None = None,
 ) -> CandidateSet:
     """Samples candidate placements of `object_cloud` (points in its frame O) on `base_cloud`
     (points in W; its frame B is at X_WB, identity by default).
 
     For each configuration in `configurations` (default all 24) and each location of
-    `SampleLocations(base_cloud, spacing_m, jitter, seed)`, the rotated object is centred over
-    the location and lowered until it first touches the base's height map (columns of
-    `column_size_m`); candidates with nothing below, or penetrating the base (a base point within
-    `contact_radius_m`, default `column_size_m`, horizontally of an object point and more than
-    `penetration_tolerance_m` above it), are discarded. Deterministic for a given seed."""
+    `SampleLocations(base_cloud, spacing_m, jitter, seed)` (or the given `locations` (L, 2)),
+    the rotated object is centred over the location and lowered until it first touches the
+    base's height map (columns of `column_size_m`); candidates with nothing below, or
+    penetrating the base (a base point within `contact_radius_m`, default `column_size_m`,
+    horizontally of an object point and more than `penetration_tolerance_m` above it), are
+    discarded. `surface` (BaseSurface.Make of the same cloud and sizes) saves recomputing the
+    base's height map when many objects go on one base. Deterministic for a given seed."""
     object_cloud.require_valid("object cloud")
-    base_cloud.require_valid("base cloud")
-    if not column_size_m > 0:
-        raise ValueError(f"column_size_m must be positive, got {column_size_m}")
-    contact_radius_m = column_size_m if contact_radius_m is None else contact_radius_m
-    if not 0 < contact_radius_m <= column_size_m:
-        raise ValueError(
-            f"contact_radius_m must be in (0, column_size_m = {column_size_m}], "
-            f"got {contact_radius_m}"
-        )
+    if surface is None:
+        surface = BaseSurface.Make(base_cloud, column_size_m, contact_radius_m)
     configurations = CheckedConfigurations(configurations)
     X_WB = np.eye(4) if X_WB is None else np.asarray(X_WB, dtype=np.float64)
-
-    locations = SampleLocations(base_cloud, spacing_m=spacing_m, jitter=jitter, seed=seed)
-    base_xyz = base_cloud.xyz
-    height_map = _MakeHeightMap(base_xyz, column_size_m)
-    base_xy_tree = cKDTree(base_xyz[:, :2])
+    if locations is None:
+        locations = SampleLocations(base_cloud, spacing_m=spacing_m, jitter=jitter, seed=seed)
     rotations = _cube_rotations()
     poses, configs, n_penetrating = [], [], 0
     chunk = max(1, 500_000 // len(object_cloud))
     for j in configurations:
         p_rotated = object_cloud.xyz @ rotations[j].T
         for start in range(0, len(locations), chunk):
-            p_WO, low = _LowerOnto(
-                p_rotated, locations[start : start + chunk], height_map, penetration_tolerance_m
+            p_WO, keep, penetrating = _LowerAndTest(
+                p_rotated, locations[start : start + chunk], surface, penetration_tolerance_m
             )
-            for p, low_points in zip(p_WO, low, strict=True):
-                if not np.isfinite(p[2]):
-                    continue  # Nothing under the object.
-                if low_points.any() and _Penetrates(
-                    p_rotated[low_points] + p,
-                    base_xyz,
-                    base_xy_tree,
-                    contact_radius_m,
-                    penetration_tolerance_m,
-                ):
-                    n_penetrating += 1
-                    continue
-                poses.append(MakeTransform(rotations[j], p))
-                configs.append(j)
-    if not poses:
+            n_penetrating += penetrating
+            X = np.tile(np.eye(4), (len(keep), 1, 1))
+            X[:, :3, :3] = rotations[j]
+            X[:, :3, 3] = p_WO[keep]
+            poses.append(X)
+            configs.append(np.full(len(keep), j))
+    if not sum(len(c) for c in configs):
         raise CloudError("no candidate placement: the object never lands on the base cloud")
     return CandidateSet(
         object_index=object_index,
         base_index=base_index,
         X_WB=X_WB,
-        configuration=np.array(configs),
-        X_WO=np.array(poses),
+        configuration=np.concatenate(configs),
+        X_WO=np.concatenate(poses),
         n_sampled=len(configurations) * len(locations),
         n_penetrating=n_penetrating,
     )

@@ -9,6 +9,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from drake_place.cloud import Cloud, CloudError
+from drake_place.naive_sampling import NaivePlacements
 from drake_place.sampling import (
     CubeRotations,
     InvertTransform,
@@ -146,3 +147,61 @@ def test_bad_input_raises_clear_errors():
         SamplePlacements(box, plane, seed=0, configurations=[24])
     with pytest.raises(ValueError, match="spacing_m"):
         SamplePlacements(box, plane, seed=0, spacing_m=0.0)
+
+
+def _rack(seed=0):
+    """A noisy tray with a row of thin tines: sloped and vertical surfaces next to each other."""
+    rng = np.random.default_rng(seed)
+    g = np.arange(-0.15, 0.15, 0.005)
+    x, y = np.meshgrid(g, g)
+    floor = np.column_stack([x.ravel(), y.ravel(), 0.002 * rng.standard_normal(x.size)])
+    tines = [
+        np.column_stack([np.full(20, tx), np.full(20, ty), np.linspace(0, 0.08, 20)])
+        for tx in np.arange(-0.12, 0.13, 0.04)
+        for ty in (-0.05, 0.05)
+    ]
+    return Cloud(np.concatenate([floor, *tines]))
+
+
+@pytest.mark.parametrize("jitter", [False, True], ids=["grid", "jittered"])
+def test_lowering_and_penetration_agree_with_the_one_at_a_time_definition(jitter):
+    plate = _box((0.12, 0.12, 0.012), 600, seed=3)
+    rack = _rack()
+    candidates = SamplePlacements(plate, rack, seed=4, spacing_m=0.04, jitter=jitter)
+    locations = SampleLocations(rack, spacing_m=0.04, jitter=jitter, seed=4)
+    expected = {(j, *np.round(p, 6)) for j, p in NaivePlacements(plate, rack, locations)}
+    got = {
+        (int(j), *np.round(X[:3, 3], 6))
+        for j, X in zip(candidates.configuration, candidates.X_WO, strict=True)
+    }
+    assert candidates.n_penetrating > 0  # The tines discard some.
+    assert got == expected
+
+
+def test_a_base_surface_reused_for_many_objects_gives_the_same_candidates():
+    from drake_place.sampling import BaseSurface
+
+    rack = _rack(1)
+    surface = BaseSurface.Make(rack)
+    for seed, size in enumerate([(0.1, 0.02, 0.1), (0.05, 0.05, 0.2)]):
+        obj = _box(size, 500, seed=seed)
+        a = SamplePlacements(obj, rack, seed=0, spacing_m=0.05, jitter=False)
+        b = SamplePlacements(obj, rack, seed=0, spacing_m=0.05, jitter=False, surface=surface)
+        np.testing.assert_array_equal(a.X_WO, b.X_WO)
+        assert a.n_penetrating == b.n_penetrating
+
+
+def test_distinct_configurations_keep_one_of_each_symmetric_set():
+    from drake_place.sampling import DistinctConfigurations
+
+    theta = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    z = np.linspace(-0.06, 0.06, 25)
+    t, h = np.meshgrid(theta, z)
+    can = Cloud(np.column_stack([0.03 * np.cos(t.ravel()), 0.03 * np.sin(t.ravel()), h.ravel()]))
+    kept = DistinctConfigurations(can)
+    # Standing (up = down for a can) and lying along x or along y.
+    assert kept[0] == 0 and len(kept) == 3
+    lumpy = Cloud(np.random.default_rng(0).uniform(-1, 1, (800, 3)) * [0.05, 0.03, 0.02])
+    assert DistinctConfigurations(lumpy) == list(range(24))
+    standing = [j for j, R in enumerate(CubeRotations()) if abs(R[2, 2]) == 1]
+    assert DistinctConfigurations(can, configurations=standing[::-1]) == [standing[-1]]

@@ -214,3 +214,73 @@ def test_scorer_system_ports_and_output(boxes_on_table):
     assert ranked.problem.object_names == ["small_box"]
     assert ranked.problem.area_names == ["table"]
     assert len(ranked.problem.direct) > 0
+
+
+def _ranked_arrays(result):
+    d = result.ranked.problem.direct
+    return (
+        d.object_index,
+        d.configuration,
+        d.area_index,
+        d.location,
+        d.stability,
+        result.ranked.X_WO_direct,
+    )
+
+
+def test_two_worker_processes_score_exactly_as_one(boxes_on_table):
+    small, large, table, model, config, serial = boxes_on_table
+    counter = AreaCloud("counter", _table_cloud((0.3, 0.5), z=0.9))
+    one = ScorePlacements([small, large], [table, counter], model, config)
+    two = ScorePlacements([small, large], [table, counter], model, config, workers=2)
+    for a, b in zip(_ranked_arrays(one), _ranked_arrays(two), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert one.num_scored == two.num_scored
+
+
+def test_shared_object_and_base_caches_give_the_same_features(boxes_on_table):
+    from drake_place.features.stability_features import (
+        ComputeStabilityFeatures,
+        StabilityFeatureComputer,
+        StabilityParams,
+    )
+    from drake_place.sampling import SamplePlacements
+
+    small, large, table, *_ = boxes_on_table
+    counter = _table_cloud((0.3, 0.5), z=0.9)
+    params = StabilityParams.ForKind("single")
+    object_caches, base_caches = {0: {}, 1: {}}, {0: {}, 1: {}}
+    for i, obj in enumerate([small, large]):
+        for r, base in enumerate([table.cloud_W, counter]):
+            X_WO = SamplePlacements(obj.cloud_O, base, seed=0, spacing_m=0.1).X_WO
+            shared = StabilityFeatureComputer(
+                obj.cloud_O, base, params, object_caches[i], base_caches[r]
+            ).Compute(X_WO)
+            np.testing.assert_allclose(
+                shared, ComputeStabilityFeatures(obj.cloud_O, base, X_WO), rtol=1e-12, atol=1e-12
+            )
+    assert all(object_caches.values()) and all(base_caches.values())
+
+
+def test_symmetric_configurations_are_scored_once_when_asked():
+    theta = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    z = np.linspace(-0.05, 0.05, 11)
+    t, h = np.meshgrid(theta, z)
+    can = ObjectFromModelCloud(
+        "can",
+        Cloud(np.column_stack([0.03 * np.cos(t.ravel()), 0.03 * np.sin(t.ravel()), h.ravel()])),
+    )
+    table = AreaCloud("table", _table_cloud())
+    model = FallingDistanceModel([can.cloud_O])
+    every = ScorePlacements([can], [table], model, ScorerConfig(stacking=False, keep_per_pair=None))
+    once = ScorePlacements(
+        [can],
+        [table],
+        model,
+        ScorerConfig(stacking=False, keep_per_pair=None, symmetry_tolerance_m=0.004),
+    )
+    assert len(np.unique(every.ranked.problem.direct.configuration)) == 24
+    assert len(np.unique(once.ranked.problem.direct.configuration)) == 3
+    assert once.ranked.problem.direct.stability.max() == pytest.approx(
+        every.ranked.problem.direct.stability.max()
+    )

@@ -35,11 +35,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--allow-unplaced", action="store_true", help="return partial plans")
     parser.add_argument("--no-noise", action="store_true", help="ideal depth, no Kinect noise")
     parser.add_argument("--scenario-text", default="{}", help="inline YAML overriding the scenario")
+    parser.add_argument(
+        "--workers", type=int, default=1, help="local processes scoring the objects (default 1)"
+    )
+    parser.add_argument(
+        "--scheduler", default=None, help="a dask scheduler (tcp://HOST:PORT) to score on"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
+    from drake_place.json_output import CheckWritable, RunRecord, WriteJson
     from drake_place.planning import PlanScenario, PlanToJson
     from drake_place.scene_view import LoadUserScenario
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
@@ -47,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.top_k < 1:
         raise UserError(f"--top-k {args.top_k}: expected at least 1")
+    if args.workers < 1:
+        raise UserError(f"--workers {args.workers}: expected at least 1")
     CheckWritable(args.json)
     scenario, source = LoadUserScenario(args.scenario, args.scenario_text)
     # One seed for perception and sampling alike: --seed, else the scenario's.
@@ -69,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
             seed=seed,
             noise=False if args.no_noise else None,
             source=source,
+            workers=args.workers,
+            scheduler=args.scheduler,
         )
     except ScenarioError as e:
         raise UserError(str(e)) from e
@@ -76,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
         "seconds": result.seconds,
         "seed": seed,
         "not_perceived": list(result.missing),
+        "workers": args.workers,
+        "run": RunRecord(),
     }
     _LOG.info("seconds: %s", ", ".join(f"{k} {v:.2f}" for k, v in result.seconds.items()))
     WriteJson(args.json, out)

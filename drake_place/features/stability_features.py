@@ -583,14 +583,24 @@ class StabilityFeatureComputer:
     share a rotation are then computed with array operations over all their nearby base points
     at once. Reuse one computer for many calls on the same object and base."""
 
-    def __init__(self, object_cloud: Cloud, base_cloud: Cloud, params: StabilityParams):
+    def __init__(
+        self,
+        object_cloud: Cloud,
+        base_cloud: Cloud,
+        params: StabilityParams,
+        object_cache: dict | None = None,
+        base_cache: dict | None = None,
+    ):
+        """`object_cache` and `base_cache` (dicts the caller keeps, one per object cloud and
+        one per base cloud, with the same `params`) share the object's per-rotation geometry
+        and the base's bucketed copies between computers, e.g. of one object on many areas."""
         self._object = RequireObjectCloud(object_cloud)
         self._base = base_cloud.require_valid("base cloud")
         self._params = params
         p = object_cloud.xyz - object_cloud.xyz.mean(axis=0)
-        self._bucket_size = 0.125 * float(np.max(np.linalg.norm(p, axis=1)))
-        self._rotations: dict[bytes, _Rotation] = {}
-        self._buckets: dict[bytes, _BaseBuckets] = {}
+        self._bucket_size = _BucketSize(float(np.max(np.linalg.norm(p, axis=1))))
+        self._rotations: dict[bytes, _Rotation] = {} if object_cache is None else object_cache
+        self._buckets: dict[bytes, _BaseBuckets] = {} if base_cache is None else base_cache
 
     @property
     def params(self) -> StabilityParams:
@@ -631,7 +641,7 @@ class StabilityFeatureComputer:
         return replace(self._rotations[key], R_FW=R_FW)
 
     def _Buckets(self, R_FW: np.ndarray) -> _BaseBuckets:
-        key = np.round(R_FW, 9).tobytes()
+        key = np.round(R_FW, 9).tobytes() + np.float64(self._bucket_size).tobytes()
         if key not in self._buckets:
             self._buckets[key] = _MakeBuckets(self._base, R_FW, self._bucket_size)
         return self._buckets[key]
@@ -674,6 +684,13 @@ class StabilityFeatureComputer:
         ]
         parts += _BatchHistograms(rotation, x, y, z, seg, m, params)
         return np.concatenate(parts, axis=1)
+
+
+def _BucketSize(radius_m: float) -> float:
+    """Side (m) of the base's XY buckets for an object of bounding radius `radius_m`: about an
+    eighth of it, rounded to a power of two millimetres so that objects of similar sizes share
+    one bucketed copy of a base (the features do not depend on it, only the gathering's cost)."""
+    return 1e-3 * 2.0 ** np.round(np.log2(max(0.125 * radius_m, 1e-4) / 1e-3))
 
 
 def _MakeRotation(object_cloud: Cloud, R_FO: np.ndarray, params: StabilityParams) -> _Rotation:

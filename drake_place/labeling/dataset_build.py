@@ -25,10 +25,8 @@ import math
 import os
 import tempfile
 import time
-from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -423,46 +421,14 @@ def BuildDataset(
     return BuildSummary(tests, stable, end - start, len(todo), skipped, end - label_start)
 
 
-class _Runner:
-    """Runs functions over argument tuples: in-process, on a local process pool, or on an
-    existing dask.distributed cluster."""
+def _Runner(workers: int, scheduler: str | None):
+    """A TaskRunner; an unreachable scheduler is a DatasetError."""
+    from drake_place.task_runner import SchedulerError, TaskRunner
 
-    def __init__(self, workers: int, scheduler: str | None):
-        self._client = None
-        self._pool = None
-        if scheduler:
-            from distributed import Client
-
-            try:
-                self._client = Client(scheduler, timeout="20s")
-            except OSError as e:
-                raise DatasetError(f"--scheduler {scheduler}: cannot connect ({e})") from e
-        elif workers > 1:
-            self._pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
-
-    def map(self, fn: Callable, argument_tuples: Iterable[tuple]):
-        """Yields (index, result) as each call finishes (in any order)."""
-        argument_tuples = list(argument_tuples)
-        if self._client is not None:
-            from distributed import as_completed as dask_completed
-
-            futures = [self._client.submit(fn, *a, pure=False) for a in argument_tuples]
-            index = {f.key: i for i, f in enumerate(futures)}
-            for future in dask_completed(futures):
-                yield index[future.key], future.result()
-        elif self._pool is not None:
-            futures = {self._pool.submit(fn, *a): i for i, a in enumerate(argument_tuples)}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
-        else:
-            for i, a in enumerate(argument_tuples):
-                yield i, fn(*a)
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown()
-        if self._client is not None:
-            self._client.close()
+    try:
+        return TaskRunner(workers, scheduler)
+    except SchedulerError as e:
+        raise DatasetError(str(e)) from e
 
 
 # ---- Checking and loading. ----

@@ -151,6 +151,39 @@ def _perceive_station(
     return diagram.GetOutputPort("segments").Eval(context)
 
 
+def _ScanObjects(
+    scan_scenario: Scenario,
+    setups: Sequence[ScanSetup],
+    package_xmls: Sequence[Path],
+    source: str,
+    config: PreprocessConfig,
+    batch: int,
+) -> PerceivedScene:
+    """The objects of `setups` scanned at their spots, `batch` objects (and their cameras) to a
+    station; the segments in the setups' order. Every camera's noise is seeded by its name, so
+    the batching does not change the clouds."""
+    segments, missing = [], []
+    for first in range(0, len(setups), max(1, batch)):
+        chunk = setups[first : first + max(1, batch)]
+        names = {setup.name for setup in chunk}
+        cameras = {c for setup in chunk for c in setup.cameras}
+        part = dataclasses.replace(
+            scan_scenario,
+            objects=[o for o in scan_scenario.objects if o.name in names],
+            cameras={k: v for k, v in scan_scenario.cameras.items() if k in cameras},
+        )
+        scan = MakeStation(part, package_xmls=package_xmls, source=source)
+        views = [
+            StationCameraView(scan.diagram, camera, (setup.name,))
+            for setup in chunk
+            for camera in setup.cameras
+        ]
+        scanned = _perceive_station(scan, views, scan.object_names, (), config)
+        segments += scanned.segments
+        missing += scanned.missing
+    return PerceivedScene(tuple(segments), tuple(missing))
+
+
 def AreaBoundingBox(station, area: str) -> tuple[np.ndarray, np.ndarray]:
     """(min, max) corners (m, in W) of the default-pose geometry of area model `area`."""
     plant = station.plant
@@ -204,13 +237,16 @@ def PerceiveScenario(
     source: str = "scenario",
     survey_areas: bool = True,
     progress: bool = False,
+    scan_batch: int = 8,
 ) -> Perception:
     """Renders the scenario's cameras and the objects' scans; returns one cloud per object (fused
     from `num_views` views) and per area (from the scene's cameras), in W. `noise` and `seed`,
     when given, override `scenario.sensor_noise.enabled` and `scenario.random_seed`. Raises
     ScenarioError (naming `source`) when the scenario cannot be built. `survey_areas` adds one
     Kinect per area (see SurveyCameras) so that areas out of the robot's view are seen too.
-    `progress` shows a bar over the four steps (build, areas, scans, objects) on stderr."""
+    `progress` shows a bar over the four steps (build, areas, scans, objects) on stderr.
+    Objects are scanned `scan_batch` at a time, each batch in a station of its own, so that
+    the memory of the cameras' renderers stays that of one batch."""
     from tqdm import tqdm
 
     config = config or PreprocessConfig()
@@ -225,13 +261,22 @@ def PerceiveScenario(
     # Areas: the scene station's cameras, one view each, plus (with `survey_areas`) one survey
     # Kinect looking at each area from the robot's side, as the paper's robot turned to look.
     start = time.perf_counter()
-    scene = MakeStation(scenario, package_xmls=package_xmls, source=source)
     survey: dict[str, str] = {}
-    if survey_areas and scene.area_names:
-        cameras = SurveyCameras(scene, scenario)
-        survey = {name: area for area, name in zip(scene.area_names, cameras, strict=True)}
+    if survey_areas and scenario.area_kinds:
+        # The survey cameras are placed from the areas' geometry alone: a station of the
+        # scene's directives, without robot, objects or cameras, is enough for that.
+        areas_only = dataclasses.replace(
+            scenario,
+            robot=dataclasses.replace(scenario.robot, kind="none"),
+            objects=[],
+            cameras={},
+        )
+        area_station = MakeStation(areas_only, package_xmls=package_xmls, source=source)
+        cameras = SurveyCameras(area_station, scenario)
+        survey = {name: area for area, name in zip(area_station.area_names, cameras, strict=True)}
         scenario.cameras = dict(scenario.cameras) | cameras
-        scene = MakeStation(scenario, package_xmls=package_xmls, source=source)
+        del area_station
+    scene = MakeStation(scenario, package_xmls=package_xmls, source=source)
     area_views = [
         StationCameraView(scene.diagram, c, (survey[c],) if c in survey else scene.area_names)
         for c in scene.camera_names
@@ -248,18 +293,10 @@ def PerceiveScenario(
     # Objects: scanned alone from num_views views, then moved back to their start poses.
     start = time.perf_counter()
     scan_scenario, setups = PlanScans(scenario, num_views, package_xmls, source)
-    scan = MakeStation(scan_scenario, package_xmls=package_xmls, source=source)
-    object_views = [
-        StationCameraView(scan.diagram, camera, (setup.name,))
-        for setup in setups
-        for camera in setup.cameras
-    ]
     seconds["build_scan"] = time.perf_counter() - start
     bar.update()
     start = time.perf_counter()
-    scanned = PerceivedScene()
-    if setups:
-        scanned = _perceive_station(scan, object_views, scan.object_names, (), config)
+    scanned = _ScanObjects(scan_scenario, setups, package_xmls, source, config, scan_batch)
     objects = []
     for setup in setups:
         if setup.name in scanned.missing:

@@ -23,8 +23,17 @@ from pydrake.systems.framework import LeafSystem
 from tqdm import tqdm
 
 from drake_place.cloud import Cloud
-from drake_place.features.stability_features import ComputeStabilityFeatures
-from drake_place.sampling import CubeRotations
+from drake_place.features.stability_features import (
+    ComputeStabilityFeatures,
+    StabilityFeatureComputer,
+    StabilityParams,
+)
+from drake_place.sampling import (
+    BaseSurface,
+    CheckedConfigurations,
+    CubeRotations,
+    DistinctConfigurations,
+)
 from drake_place.scoring.scene_candidates import (
     AreaCloud,
     AreaLocations,
@@ -82,6 +91,11 @@ class ScorerConfig:
     # stemware holder's slot, a mug on a bar by its handle) where both clouds carry outward
     # normals of whole surfaces (model clouds); perceived clouds give none.
     hanging: bool = False
+    # Score only one of the configurations whose rotated clouds coincide (symmetric shapes:
+    # sampling.DistinctConfigurations, within this tolerance, m; e.g. 0.004 with 5 mm clouds).
+    # Off (0) by default: the duplicates differ by sensor noise, and the best of them can be
+    # the one dropped.
+    symmetry_tolerance_m: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.location_spacing_m > 0 or not self.stack_spacing_m > 0:
@@ -136,9 +150,19 @@ def _SemanticExtractor(model):
 class _SemanticCache:
     """Per-cloud semantic features, computed once per object and per area."""
 
-    def __init__(self, model):
+    def __init__(self, model, cache: dict[str, np.ndarray] | None = None):
         self._extractor = _SemanticExtractor(model)
-        self._cloud: dict[str, np.ndarray] = {}
+        self._cloud: dict[str, np.ndarray] = {} if cache is None else cache
+
+    @property
+    def cache(self) -> dict[str, np.ndarray]:
+        """Cloud key -> its semantic features, as computed so far."""
+        return self._cloud
+
+    def Area(self, area: AreaCloud) -> None:
+        """Computes the area's cloud features now (areas are shared by every object)."""
+        if self._extractor is not None:
+            self._features(f"area '{area.name}'", area.cloud_W)
 
     def _features(self, key: str, cloud: Cloud) -> np.ndarray:
         if key not in self._cloud:
@@ -163,6 +187,8 @@ def ScorePlacements(
     config: ScorerConfig | None = None,
     *,
     progress: bool = False,
+    workers: int = 1,
+    scheduler: str | None = None,
 ) -> ScoringResult:
     """Samples and scores the candidates of every object on every area (and on every other
     object when `config.stacking`), returning them as the placement program's input.
@@ -171,57 +197,23 @@ def ScorePlacements(
     -> (n,)`, its semantic feature extractor (`semantic_params.Extractor(vocabulary)`, or
     `SemanticExtractor()`) and `stability_feature_kind` (drake_place.learning's PlacementModel).
     Objects that land on no area keep no direct candidate (the program then
-    names them as unplaceable)."""
+    names them as unplaceable). With `workers` > 1 (local processes) or a dask `scheduler`
+    (tcp://HOST:PORT), the objects' candidates on the areas are scored in parallel, a share of
+    the objects per task; the result is the same as in one process."""
     config = config or ScorerConfig()
     seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
     kind = getattr(model, "stability_feature_kind", "single")
     semantic = _SemanticCache(model)
     footprints = [ConfigurationFootprints(o.cloud_O) for o in objects]
     locations = [AreaLocations(a, config.location_spacing_m, config.seed) for a in areas]
-    direct_rows: list[dict] = []
-    num_scored = 0
-    pairs = [(i, r) for i in range(len(objects)) for r in range(len(areas))]
-    for i, r in tqdm(pairs, desc="scoring on areas", disable=not progress, unit="pair"):
-        obj, area = objects[i], areas[r]
-        start = time.perf_counter()
-        sampled = SampleDirect(
-            obj,
-            area,
-            locations[r],
-            spacing_m=config.location_spacing_m,
-            seed=config.seed,
-            configurations=config.configurations,
-            hanging=config.hanging,
-        )
-        seconds["sample"] += time.perf_counter() - start
-        if sampled is None:
-            continue
-        sampled = _InWorkspace(sampled, config)
-        if sampled is None:
-            continue
-        c = sampled.candidates
-        start = time.perf_counter()
-        F = ComputeStabilityFeatures(obj.cloud_O, area.cloud_W, c.X_WO, kind=kind)
-        seconds["features"] += time.perf_counter() - start
-        start = time.perf_counter()
-        f_p = semantic.Pair(obj, f"area '{area.name}'", area.cloud_W, area.is_area)
-        seconds["semantic"] += time.perf_counter() - start
-        start = time.perf_counter()
-        s, p = _potentials(model, F, f_p)
-        seconds["score"] += time.perf_counter() - start
-        num_scored += len(c)
-        keep = np.argsort(-s, kind="stable")[: config.keep_per_pair]
-        direct_rows.append(
-            {
-                "object": np.full(len(keep), i),
-                "configuration": c.configuration[keep],
-                "area": np.full(len(keep), r),
-                "location": sampled.location[keep],
-                "stability": s[keep],
-                "preference": np.full(len(keep), p),
-                "X_WO": c.X_WO[keep],
-            }
-        )
+    # The areas' semantic features once, here, for every task.
+    start = time.perf_counter()
+    for area in areas:
+        semantic.Area(area)
+    seconds["semantic"] += time.perf_counter() - start
+    direct_rows, num_scored = _ScoreDirectInParallel(
+        objects, areas, locations, model, config, semantic, seconds, progress, workers, scheduler
+    )
     direct = _concatenate(direct_rows, ("object", "configuration", "area", "location"))
     stacked = {}
     if config.stacking and len(objects) > 1:
@@ -262,6 +254,133 @@ def ScorePlacements(
         X_OM={o.name: o.X_OM for o in objects},
     )
     return ScoringResult(ranked, seconds, num_scored)
+
+
+def _ScoreDirectInParallel(
+    objects, areas, locations, model, config, semantic, seconds, progress, workers, scheduler
+) -> tuple[list[dict], int]:
+    """`_ScoreDirect` of all objects: in this process, or a share of the objects per task on
+    `workers` local processes or a dask `scheduler`. Adds each task's seconds to `seconds`."""
+    from drake_place.task_runner import TaskRunner
+
+    indices = list(range(len(objects)))
+    if (workers <= 1 and not scheduler) or len(objects) < 2:
+        rows, task_seconds, n = _ScoreDirect(
+            objects, indices, areas, locations, model, config, semantic.cache, progress
+        )
+        _AddSeconds(seconds, task_seconds)
+        return rows, n
+    # Several tasks a worker, largest objects first, so that the shares even out.
+    n_tasks = min(len(objects), 4 * max(workers, 2))
+    order = sorted(indices, key=lambda i: -len(objects[i].cloud_O))
+    shares = [order[k::n_tasks] for k in range(n_tasks)]
+    runner = TaskRunner(workers, scheduler)
+    results: dict[int, tuple] = {}
+    try:
+        tasks = [
+            ([objects[i] for i in share], share, areas, locations, model, config, semantic.cache)
+            for share in shares
+        ]
+        bar = tqdm(total=len(objects), desc="scoring on areas", disable=not progress, unit="obj")
+        for k, result in runner.map(_ScoreDirect, tasks):
+            results[k] = result
+            bar.update(len(shares[k]))
+        bar.close()
+    finally:
+        runner.close()
+    rows, n = [], 0
+    for k in range(n_tasks):
+        task_rows, task_seconds, task_n = results[k]
+        rows += task_rows
+        n += task_n
+        _AddSeconds(seconds, task_seconds)
+    # The same order as in one process: by object, then area.
+    rows.sort(key=lambda row: (int(row["object"][0]), int(row["area"][0])))
+    return rows, n
+
+
+def _AddSeconds(seconds: dict[str, float], more: Mapping[str, float]) -> None:
+    for key, value in more.items():
+        seconds[key] = seconds.get(key, 0.0) + value
+
+
+def _ScoreDirect(
+    objects: Sequence[ObjectCloud],
+    indices: Sequence[int],
+    areas: Sequence[AreaCloud],
+    locations: Sequence[np.ndarray],
+    model,
+    config: ScorerConfig,
+    semantic_cache: dict,
+    progress: bool = False,
+) -> tuple[list[dict], dict[str, float], int]:
+    """The kept direct candidates of `objects` (numbered `indices` in the problem) on every
+    area, as rows for `_concatenate`, with the seconds of each step and how many candidates
+    were scored. `semantic_cache` holds the clouds' semantic features computed so far."""
+    seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
+    params = StabilityParams.ForKind(getattr(model, "stability_feature_kind", "single"))
+    semantic = _SemanticCache(model, semantic_cache)
+    # Computed once per area and per object, shared by all their pairs.
+    surfaces = [BaseSurface.Make(a.cloud_W) for a in areas]
+    area_caches: list[dict] = [{} for _ in areas]
+    rows: list[dict] = []
+    num_scored = 0
+    pairs = [(k, r) for k in range(len(objects)) for r in range(len(areas))]
+    distinct, object_cache = None, None
+    for k, r in tqdm(pairs, desc="scoring on areas", disable=not progress, unit="pair"):
+        obj, area, i = objects[k], areas[r], indices[k]
+        start = time.perf_counter()
+        if r == 0:
+            distinct, object_cache = _DistinctConfigurations(obj, config), {}
+        sampled = SampleDirect(
+            obj,
+            area,
+            locations[r],
+            spacing_m=config.location_spacing_m,
+            seed=config.seed,
+            configurations=distinct,
+            hanging=config.hanging,
+            surface=surfaces[r],
+        )
+        seconds["sample"] += time.perf_counter() - start
+        if sampled is None:
+            continue
+        sampled = _InWorkspace(sampled, config)
+        if sampled is None:
+            continue
+        c = sampled.candidates
+        start = time.perf_counter()
+        F = StabilityFeatureComputer(
+            obj.cloud_O, area.cloud_W, params, object_cache, area_caches[r]
+        ).Compute(c.X_WO)
+        seconds["features"] += time.perf_counter() - start
+        start = time.perf_counter()
+        f_p = semantic.Pair(obj, f"area '{area.name}'", area.cloud_W, area.is_area)
+        seconds["semantic"] += time.perf_counter() - start
+        start = time.perf_counter()
+        s, p = _potentials(model, F, f_p)
+        seconds["score"] += time.perf_counter() - start
+        num_scored += len(c)
+        keep = np.argsort(-s, kind="stable")[: config.keep_per_pair]
+        rows.append(
+            {
+                "object": np.full(len(keep), i),
+                "configuration": c.configuration[keep],
+                "area": np.full(len(keep), r),
+                "location": sampled.location[keep],
+                "stability": s[keep],
+                "preference": np.full(len(keep), p),
+                "X_WO": c.X_WO[keep],
+            }
+        )
+    return rows, seconds, num_scored
+
+
+def _DistinctConfigurations(obj: ObjectCloud, config: ScorerConfig) -> list[int]:
+    """The configurations of `config` to score for `obj`: one of each symmetric set."""
+    if config.symmetry_tolerance_m <= 0:
+        return CheckedConfigurations(config.configurations)
+    return DistinctConfigurations(obj.cloud_O, config.configurations, config.symmetry_tolerance_m)
 
 
 def _InWorkspace(sampled: DirectCandidateSet, config: ScorerConfig) -> DirectCandidateSet | None:

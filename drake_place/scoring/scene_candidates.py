@@ -124,10 +124,12 @@ def SampleDirect(
     seed: int,
     configurations=None,
     hanging: bool = False,
+    surface=None,
 ) -> DirectCandidateSet | None:
     """Candidates of `obj` on `area` centred on the area's grid locations, with `hanging` also
     the hanging ones (drake_place.hanging_placements, when both clouds have normals), each at
-    the location nearest its centroid; None if the object lands nowhere on it."""
+    the location nearest its centroid; None if the object lands nowhere on it. `surface`
+    (sampling.BaseSurface of the area's cloud) saves recomputing it for every object."""
     try:
         candidates = SamplePlacements(
             obj.cloud_O,
@@ -136,6 +138,8 @@ def SampleDirect(
             spacing_m=spacing_m,
             jitter=False,
             configurations=configurations,
+            locations=locations_xy,
+            surface=surface,
         )
     except CloudError:
         candidates = None
