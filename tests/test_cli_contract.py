@@ -336,6 +336,11 @@ USER_ERRORS = {
         ("huge_box.obj", _huge_box),
         ["--object huge_box.obj", "fits on none of the areas"],
     ),
+    "no_workers": (
+        ["solve", "starter", "--workers", "0", "--json", "o.json"],
+        None,
+        ["--workers 0", "expected at least 1"],
+    ),
     "bad_port_number": (["show", "starter", "--port", "99999"], None, ["--port 99999"]),
     "negative_density": (
         ["place", "--area", PEN_CUP, "--object", "x.obj", "--density", "-1", "--json", "o.json"],

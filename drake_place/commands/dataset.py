@@ -101,7 +101,19 @@ def run(args: argparse.Namespace) -> int:
             f"{summary.shards_skipped} already done) in {summary.seconds:.1f} s: "
             f"{summary.tests_per_s:.1f} tests/s, {summary.stable} stable"
         )
-    print(json.dumps(CheckDataset(args.out)))
+    check = CheckDataset(args.out)
+    print(json.dumps(check))
     if args.json:
+        from drake_place.json_output import RunRecord
+
+        manifest = json.loads((Path(args.out) / "manifest.json").read_text())
+        result |= {
+            "spec": spec.name,
+            "spec_digest": manifest["spec_digest"],
+            "seed": spec.seed,
+            "placements_per_pair": spec.placements_per_pair,
+            "check": check,
+            "run": RunRecord(),
+        }
         WriteJson(args.json, result)
     return 0
