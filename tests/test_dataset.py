@@ -42,6 +42,9 @@ def test_tiny_dataset_builds_and_checks(reference):
     assert set(np.unique(data["half"])) == {0, 1}
     # A label is stable AND preferred.
     np.testing.assert_array_equal(data["label"], data["stable"] & data["preferred"])
+    assert check["stable_fraction"] == pytest.approx(data["stable"].mean())
+    assert check["preferred_fraction"] == pytest.approx(data["preferred"].mean())
+    assert check["positive_fraction"] == pytest.approx(data["label"].mean())
     assert all(r == "" for r, s in zip(data["reason"], data["stable"], strict=True) if s)
 
 

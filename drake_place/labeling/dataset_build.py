@@ -446,7 +446,7 @@ def CheckDataset(out_dir: Path) -> dict:
             f"{manifest_path}: schema version {manifest.get('schema_version')}, "
             f"this drake-place reads {SCHEMA_VERSION}"
         )
-    problems, rows, stable = [], 0, 0
+    problems, rows, stable, preferred, positive = [], 0, 0, 0, 0
     D = len(manifest["feature_names"])
     for t in manifest["tasks"]:
         path = out_dir / t["file"]
@@ -462,12 +462,17 @@ def CheckDataset(out_dir: Path) -> dict:
                 if features.shape != (n, D) or not np.all(np.isfinite(features)):
                     problems.append(f"{t['file']}: features not finite of shape ({n}, {D})")
                 stable += int(data["stable"].sum())
+                preferred += int(data["preferred"].sum())
+                positive += int(data["label"].sum())
         rows += n
     if problems:
         raise DatasetError(f"{out_dir}: " + "; ".join(problems[:10]))
     return {
         "rows": rows,
         "stable_fraction": stable / rows if rows and D else None,
+        # Preferred orientation, and positive (the label: stable and preferred).
+        "preferred_fraction": preferred / rows if rows and D else None,
+        "positive_fraction": positive / rows if rows and D else None,
         "shards": len(manifest["tasks"]),
         "pairs": len(manifest["pairs"]),
     }
