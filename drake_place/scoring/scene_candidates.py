@@ -138,7 +138,6 @@ def SampleDirect(
             spacing_m=spacing_m,
             jitter=False,
             configurations=configurations,
-            locations=locations_xy,
             surface=surface,
         )
     except CloudError:
