@@ -372,7 +372,12 @@ def _LowerOntoByColumns(
     pairs of the low points."""
     nx, ny = height_map.top.shape
     column = np.floor(p_rotated[:, :2] / height_map.column_size_m + fraction).astype(np.int64)
-    keys, point_column = np.unique(column, axis=0, return_inverse=True)
+    # The distinct columns, in (i, j) order, through one integer key (a row-wise unique is slow).
+    first = column.min(axis=0)
+    width = int(column[:, 1].max() - first[1]) + 1
+    key = (column[:, 0] - first[0]) * width + (column[:, 1] - first[1])
+    flat, point_column = np.unique(key, return_inverse=True)
+    keys = np.column_stack([flat // width + first[0], flat % width + first[1]])
     point_column = point_column.reshape(-1)
     lowest = np.full(len(keys), np.inf)
     np.minimum.at(lowest, point_column, p_rotated[:, 2])
