@@ -143,7 +143,7 @@ def bench_solve_stage_features() -> list[dict]:
 
 def bench_solve_stage_semantic() -> list[dict]:
     from drake_place.learning import DefaultModelPath, LoadPlacementModel
-    from drake_place.scoring.placement_scorer import _SemanticCache
+    from drake_place.scoring.placement_scorer import _AreaKey, _SemanticCache
     from drake_place.scoring.scene_candidates import AreaCloud
 
     if not DefaultModelPath().is_file():
@@ -156,11 +156,11 @@ def bench_solve_stage_semantic() -> list[dict]:
     def cached():
         semantic = _SemanticCache(model)
         for o, a in pairs:
-            semantic.Pair(o, f"area '{a.name}'", a.cloud_W, True)
+            semantic.Pair(o, _AreaKey(a), a.cloud_W, True)
 
     def uncached():
         for o, a in pairs:
-            _SemanticCache(model).Pair(o, f"area '{a.name}'", a.cloud_W, True)
+            _SemanticCache(model).Pair(o, _AreaKey(a), a.cloud_W, True)
 
     _, seconds = _timed(cached)
     _, uncached_seconds = _timed(uncached)

@@ -307,9 +307,6 @@ class BaseSurface:
     per base and reused for every object placed on it: its height map of `column_size_m`
     columns and its points bucketed for the contact-radius test."""
 
-    xyz: np.ndarray
-    column_size_m: float
-    contact_radius_m: float
     height_map: _HeightMap = field(repr=False)
     buckets: _DiskBuckets = field(repr=False)
 
@@ -326,13 +323,9 @@ class BaseSurface:
                 f"contact_radius_m must be in (0, column_size_m = {column_size_m}], "
                 f"got {contact_radius_m}"
             )
-        xyz = base_cloud.xyz
         return BaseSurface(
-            xyz,
-            column_size_m,
-            contact_radius_m,
-            _MakeHeightMap(xyz, column_size_m),
-            _MakeDiskBuckets(xyz, contact_radius_m),
+            _MakeHeightMap(base_cloud.xyz, column_size_m),
+            _MakeDiskBuckets(base_cloud.xyz, contact_radius_m),
         )
 
 
@@ -451,27 +444,25 @@ def SamplePlacements(
     penetration_tolerance_m: float = 0.001,
     object_index: int = 0,
     base_index: int = 0,
-    locations: np.ndarray | None = None,
     surface: BaseSurface | None = None,
 ) -> CandidateSet:
     """Samples candidate placements of `object_cloud` (points in its frame O) on `base_cloud`
     (points in W; its frame B is at X_WB, identity by default).
 
     For each configuration in `configurations` (default all 24) and each location of
-    `SampleLocations(base_cloud, spacing_m, jitter, seed)` (or the given `locations` (L, 2)),
-    the rotated object is centred over the location and lowered until it first touches the
-    base's height map (columns of `column_size_m`); candidates with nothing below, or
-    penetrating the base (a base point within `contact_radius_m`, default `column_size_m`,
-    horizontally of an object point and more than `penetration_tolerance_m` above it), are
-    discarded. `surface` (BaseSurface.Make of the same cloud and sizes) saves recomputing the
-    base's height map when many objects go on one base. Deterministic for a given seed."""
+    `SampleLocations(base_cloud, spacing_m, jitter, seed)`, the rotated object is centred over
+    the location and lowered until it first touches the base's height map (columns of
+    `column_size_m`); candidates with nothing below, or penetrating the base (a base point
+    within `contact_radius_m`, default `column_size_m`, horizontally of an object point and more
+    than `penetration_tolerance_m` above it), are discarded. `surface` (BaseSurface.Make of the
+    same cloud and sizes) saves recomputing the base's height map when many objects go on one
+    base. Deterministic for a given seed."""
     object_cloud.require_valid("object cloud")
     if surface is None:
         surface = BaseSurface.Make(base_cloud, column_size_m, contact_radius_m)
     configurations = CheckedConfigurations(configurations)
     X_WB = np.eye(4) if X_WB is None else np.asarray(X_WB, dtype=np.float64)
-    if locations is None:
-        locations = SampleLocations(base_cloud, spacing_m=spacing_m, jitter=jitter, seed=seed)
+    locations = SampleLocations(base_cloud, spacing_m=spacing_m, jitter=jitter, seed=seed)
     rotations = _cube_rotations()
     poses, configs, n_penetrating = [], [], 0
     chunk = max(1, 500_000 // len(object_cloud))

@@ -106,10 +106,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         from drake_place.json_output import RunRecord
 
-        manifest = json.loads((Path(args.out) / "manifest.json").read_text())
         result |= {
             "spec": spec.name,
-            "spec_digest": manifest["spec_digest"],
+            "spec_digest": spec.digest(),
             "seed": spec.seed,
             "placements_per_pair": spec.placements_per_pair,
             "check": check,

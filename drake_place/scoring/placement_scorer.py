@@ -147,6 +147,11 @@ def _SemanticExtractor(model):
     return None
 
 
+def _AreaKey(area: AreaCloud) -> str:
+    """The semantic cache's key of an area's cloud."""
+    return f"area '{area.name}'"
+
+
 class _SemanticCache:
     """Per-cloud semantic features, computed once per object and per area."""
 
@@ -162,7 +167,7 @@ class _SemanticCache:
     def Area(self, area: AreaCloud) -> None:
         """Computes the area's cloud features now (areas are shared by every object)."""
         if self._extractor is not None:
-            self._features(f"area '{area.name}'", area.cloud_W)
+            self._features(_AreaKey(area), area.cloud_W)
 
     def _features(self, key: str, cloud: Cloud) -> np.ndarray:
         if key not in self._cloud:
@@ -325,20 +330,21 @@ def _ScoreDirect(
     area_caches: list[dict] = [{} for _ in areas]
     rows: list[dict] = []
     num_scored = 0
+    start = time.perf_counter()
+    distinct = [_DistinctConfigurations(o, config) for o in objects]
+    seconds["sample"] += time.perf_counter() - start
+    object_caches: list[dict] = [{} for _ in objects]
     pairs = [(k, r) for k in range(len(objects)) for r in range(len(areas))]
-    distinct, object_cache = None, None
     for k, r in tqdm(pairs, desc="scoring on areas", disable=not progress, unit="pair"):
         obj, area, i = objects[k], areas[r], indices[k]
         start = time.perf_counter()
-        if r == 0:
-            distinct, object_cache = _DistinctConfigurations(obj, config), {}
         sampled = SampleDirect(
             obj,
             area,
             locations[r],
             spacing_m=config.location_spacing_m,
             seed=config.seed,
-            configurations=distinct,
+            configurations=distinct[k],
             hanging=config.hanging,
             surface=surfaces[r],
         )
@@ -351,11 +357,11 @@ def _ScoreDirect(
         c = sampled.candidates
         start = time.perf_counter()
         F = StabilityFeatureComputer(
-            obj.cloud_O, area.cloud_W, params, object_cache, area_caches[r]
+            obj.cloud_O, area.cloud_W, params, object_caches[k], area_caches[r]
         ).Compute(c.X_WO)
         seconds["features"] += time.perf_counter() - start
         start = time.perf_counter()
-        f_p = semantic.Pair(obj, f"area '{area.name}'", area.cloud_W, area.is_area)
+        f_p = semantic.Pair(obj, _AreaKey(area), area.cloud_W, area.is_area)
         seconds["semantic"] += time.perf_counter() - start
         start = time.perf_counter()
         s, p = _potentials(model, F, f_p)
