@@ -38,6 +38,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter
 
 from drake_place.cloud import Cloud, CloudError
+from drake_place.lowering_kernel import LowerOntoGrid
 
 NUM_CONFIGURATIONS = 24
 
@@ -350,49 +351,42 @@ def _LowerOnto(
     return np.column_stack([shift_xy, z]), low
 
 
-def _LowerOntoByColumns(
+def _LowerOntoGrid(
     p_rotated: np.ndarray,
     whole: np.ndarray,
     fraction: np.ndarray,
-    height_map: _HeightMap,
+    shift_xy: np.ndarray,
+    surface: BaseSurface,
     tolerance_m: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """`_LowerOnto` for shifts that share one offset `fraction` (2,) within a column, `whole`
-    (L, 2) columns apart (a regular grid whose spacing is a whole number of columns): the
-    object's points then fall into one pattern of columns, moved by whole columns, so lowering
-    needs only each column's lowest point, and only the points of columns whose lowest point is
-    low are tested. Returns the heights z (L,) (NaN: nothing below) and the (candidate, point)
-    pairs of the low points."""
-    nx, ny = height_map.top.shape
-    column = np.floor(p_rotated[:, :2] / height_map.column_size_m + fraction).astype(np.int64)
-    # The distinct columns, in (i, j) order, through one integer key (a row-wise unique is slow).
-    first = column.min(axis=0)
-    width = int(column[:, 1].max() - first[1]) + 1
-    key = (column[:, 0] - first[0]) * width + (column[:, 1] - first[1])
-    flat, point_column = np.unique(key, return_inverse=True)
-    keys = np.column_stack([flat // width + first[0], flat % width + first[1]])
-    point_column = point_column.reshape(-1)
-    lowest = np.full(len(keys), np.inf)
-    np.minimum.at(lowest, point_column, p_rotated[:, 2])
-    i = np.clip(keys[None, :, 0] + whole[:, None, 0], 0, nx - 1)
-    j = np.clip(keys[None, :, 1] + whole[:, None, 1], 0, ny - 1)
-    index = i * ny + j  # (L, C)
-    with np.errstate(invalid="ignore"):
-        z = np.max(height_map.top.reshape(-1).take(index) - lowest[None], axis=1)
-    z[~np.isfinite(z)] = np.nan
-    ceiling = height_map.top_3x3.reshape(-1).take(index) - tolerance_m  # (L, C)
-    with np.errstate(invalid="ignore"):
-        candidate, col = np.nonzero(lowest[None] + z[:, None] < ceiling)
-    # The points of the low columns, grouped by column, each tested against its ceiling.
-    order = np.argsort(point_column, kind="stable")
-    starts = np.searchsorted(point_column[order], np.arange(len(keys) + 1))
-    length = starts[col + 1] - starts[col]
-    rows = np.repeat(np.arange(len(col)), length)
-    offset = np.repeat(starts[col] - (np.cumsum(length) - length), length)
-    point = order[offset + np.arange(int(length.sum()))]
-    candidate = candidate[rows]
-    low = p_rotated[point, 2] + z[candidate] < ceiling[candidate, col[rows]]
-    return z, candidate[low], point[low]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lowering and the penetration test for shifts (L, 2) that share one offset `fraction`
+    (2,) within a column, `whole` (L, 2) columns apart (a regular grid whose spacing is a whole
+    number of columns): the object's points then fall into one pattern of columns, moved by
+    whole columns, so lowering needs only each column's lowest point, and only the points of
+    columns whose lowest point is low are tested (`lowering_kernel.LowerOntoGrid`). Returns the
+    heights z (L,) (NaN: nothing below) and whether each candidate penetrates the base."""
+    height_map, buckets = surface.height_map, surface.buckets
+    z = np.empty(len(whole))
+    penetrates = np.empty(len(whole), dtype=bool)
+    LowerOntoGrid(
+        np.ascontiguousarray(p_rotated),
+        height_map.column_size_m,
+        np.asarray(fraction, dtype=np.float64),
+        np.ascontiguousarray(whole),
+        np.ascontiguousarray(shift_xy),
+        height_map.top,
+        height_map.top_3x3,
+        tolerance_m,
+        buckets.xyz,
+        buckets.starts,
+        buckets.origin,
+        buckets.radius_m,
+        buckets.shape[0],
+        buckets.shape[1],
+        z,
+        penetrates,
+    )
+    return z, penetrates
 
 
 def _ColumnShifts(shift_xy: np.ndarray, height_map: _HeightMap):
@@ -420,12 +414,12 @@ def _LowerAndTest(
     if shifts is None:
         p_WO, low = _LowerOnto(p_rotated, locations, height_map, tolerance_m)
         candidate, point = np.nonzero(low & np.isfinite(p_WO[:, 2])[:, None])
+        q = p_rotated[point] + p_WO[candidate]
+        penetrates = surface.buckets.HighestAbove(q, candidate, len(p_WO), tolerance_m)
     else:
-        z, candidate, point = _LowerOntoByColumns(p_rotated, *shifts, height_map, tolerance_m)
+        z, penetrates = _LowerOntoGrid(p_rotated, *shifts, shift_xy, surface, tolerance_m)
         p_WO = np.column_stack([shift_xy, z])
     landed = np.isfinite(p_WO[:, 2])
-    q = p_rotated[point] + p_WO[candidate]
-    penetrates = surface.buckets.HighestAbove(q, candidate, len(p_WO), tolerance_m)
     keep = np.flatnonzero(landed & ~penetrates)
     return p_WO, keep, int(np.count_nonzero(landed & penetrates))
 

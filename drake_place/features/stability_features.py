@@ -71,29 +71,27 @@ Readings of the paper made here:
 
 The fast path (`StabilityFeatureComputer`): everything of O' in F depends only on R_FO, so it is
 computed once per distinct R_FO (the 24 configurations have 6, since a yaw of the object turns F
-with it); the base is rotated into F's axes and bucketed in an XY grid once per distinct F (4 for
-the configurations). A batch of candidates sharing a rotation gathers, in one flat array grouped
-by candidate, the base points under the footprint (contacts) and then those in the union of the
-caging box, the histogram disk and the relative-height disk about the lowest contact (each
-bucket column clipped to the rows the shapes cross); every feature is then a few array passes
-with segment reductions (bincount, ufunc.reduceat, ufunc.at). The contact hull is exact (an
-Akl-Toussaint octagon filter, then removal of non-left turns in angular order). The one inexact
-part: the caging distances come from a bilinear distance field of the XY projection of O' on a
-grid of about `distance_field_nodes` nodes over the caging space (error below the grid's cell
-diagonal, against the naive reference's exact k-d-tree distances). Everything else agrees with
-the reference to rounding.
+with it); the base is rotated into F's axes and sorted by XY bucket once per distinct F (4 for
+the configurations). The compiled kernel (`stability_kernel.CandidateFeatures`) then walks, for
+each candidate, the buckets under its footprint (contacts) and those under the union of the
+caging box, the histogram disk and the relative-height disk about the lowest contact (the rest),
+one pass each. The contact hull is exact (an Akl-Toussaint octagon filter, then Andrew's
+monotone chain). The one inexact part: the caging distances come from a bilinear distance field
+of the XY projection of O' on a grid of about `distance_field_nodes` nodes over the caging space
+(error below the grid's cell diagonal, against the naive reference's exact k-d-tree distances).
+Everything else agrees with the reference to rounding.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from drake_place.cloud import Cloud, CloudError
+from drake_place.features import stability_kernel
 
 KINDS = ("single", "multi")
 
@@ -475,104 +473,16 @@ class _Rotation:
 
 @dataclass(frozen=True)
 class _BaseBuckets:
-    """The base points in the axes of one placement frame, bucketed in an XY grid."""
+    """The base points in the axes of one placement frame, sorted by XY bucket."""
 
     x: np.ndarray  # (n,) sorted by bucket.
     y: np.ndarray
     z: np.ndarray
     index: np.ndarray  # (n,) base index of each sorted point.
-    by_index: np.ndarray  # (n, 3) the rotated points in base order.
     origin: np.ndarray  # (2,)
     size: float
     shape: tuple[int, int]
     starts: np.ndarray  # (nx * ny + 1,) start of each bucket in the sorted arrays.
-
-    def Gather(self, centres: np.ndarray, half_widths: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Segment id (non-decreasing) and sorted position of every base point in the buckets
-        overlapping each square (centres (m, 2), half-widths (m,)); a superset of the squares'
-        points."""
-        nx, ny = self.shape
-        lo = np.floor((centres - half_widths[:, None] - self.origin) / self.size)
-        hi = np.floor((centres + half_widths[:, None] - self.origin) / self.size)
-        lo = np.clip(lo, 0, [nx - 1, ny - 1]).astype(np.int64)
-        hi = np.clip(hi, 0, [nx - 1, ny - 1]).astype(np.int64)
-        n_rows = hi[:, 0] - lo[:, 0] + 1
-        row_seg = np.repeat(np.arange(len(centres)), n_rows)
-        bx = lo[row_seg, 0] + np.arange(len(row_seg)) - np.repeat(_Starts(n_rows), n_rows)
-        begin = self.starts[bx * ny + lo[row_seg, 1]]
-        length = self.starts[bx * ny + hi[row_seg, 1] + 1] - begin
-        seg = np.repeat(row_seg, length)
-        position = np.repeat(begin - _Starts(length), length) + np.arange(int(length.sum()))
-        return seg, position
-
-    def GatherShapes(
-        self,
-        centres: np.ndarray,
-        box: np.ndarray,
-        disks: list[tuple[np.ndarray, np.ndarray]],
-    ) -> tuple[np.ndarray, ...]:
-        """Like `GatherRelative`, for the union of a box ((2, 2) XY min and max corners,
-        relative to every centre) and disks (centre offsets (m, 2), radii (m,)) about each
-        centre (m, 3): each bucket column only spans the rows the shapes cross there."""
-        nx, ny = self.shape
-        m = len(centres)
-        x_lo = np.minimum.reduce([np.full(m, box[0, 0])] + [o[:, 0] - r for o, r in disks])
-        x_hi = np.maximum.reduce([np.full(m, box[1, 0])] + [o[:, 0] + r for o, r in disks])
-        first = np.floor((centres[:, 0] + x_lo - self.origin[0]) / self.size)
-        last = np.floor((centres[:, 0] + x_hi - self.origin[0]) / self.size)
-        first = np.clip(first, 0, nx - 1).astype(np.int64)
-        last = np.clip(last, 0, nx - 1).astype(np.int64)
-        n_rows = last - first + 1
-        row_seg = np.repeat(np.arange(m), n_rows)
-        bx = first[row_seg] + np.arange(len(row_seg)) - np.repeat(_Starts(n_rows), n_rows)
-        xa = self.origin[0] + bx * self.size - centres[row_seg, 0]  # Column, relative.
-        xb = xa + self.size
-        y_lo, y_hi = np.full(len(bx), np.inf), np.full(len(bx), -np.inf)
-        crosses = (xb >= box[0, 0]) & (xa <= box[1, 0])
-        y_lo = np.where(crosses, box[0, 1], y_lo)
-        y_hi = np.where(crosses, box[1, 1], y_hi)
-        for offset, radius in disks:
-            ox, oy, r = offset[row_seg, 0], offset[row_seg, 1], radius[row_seg]
-            dx = np.maximum(0.0, np.maximum(xa - ox, ox - xb))
-            half = np.sqrt(np.maximum(r * r - dx * dx, 0.0))
-            crosses = dx <= r
-            y_lo = np.where(crosses, np.minimum(y_lo, oy - half), y_lo)
-            y_hi = np.where(crosses, np.maximum(y_hi, oy + half), y_hi)
-        empty = y_lo > y_hi
-        base_y = centres[row_seg, 1] - self.origin[1]
-        lo = np.clip(np.floor((base_y + np.where(empty, 0, y_lo)) / self.size), 0, ny - 1)
-        hi = np.clip(np.floor((base_y + np.where(empty, 0, y_hi)) / self.size), 0, ny - 1)
-        lo, hi = lo.astype(np.int64), hi.astype(np.int64)
-        begin = self.starts[bx * ny + lo]
-        length = np.where(empty, 0, self.starts[bx * ny + hi + 1] - begin)
-        seg = np.repeat(row_seg, length)
-        position = np.repeat(begin - _Starts(length), length) + np.arange(int(length.sum()))
-        return self._Relative(centres, seg, position)
-
-    def _Relative(self, centres, seg, position) -> tuple[np.ndarray, ...]:
-        counts = np.bincount(seg, minlength=len(centres))  # seg is sorted: repeat, not take.
-        x, y, z = (
-            np.subtract(coordinate.take(position), np.repeat(centres[:, a], counts))
-            for a, coordinate in enumerate((self.x, self.y, self.z))
-        )
-        return seg, x, y, z, position
-
-    def GatherRelative(
-        self, centres: np.ndarray, half_widths: np.ndarray
-    ) -> tuple[np.ndarray, ...]:
-        """`Gather` about centres (m, 3) in XY, returning (segment, x, y, z, position) with the
-        coordinates relative to each segment's centre."""
-        seg, position = self.Gather(centres[:, :2], half_widths)
-        return self._Relative(centres, seg, position)
-
-
-def _Starts(counts: np.ndarray) -> np.ndarray:
-    """Start of each segment in an array grouped by segment with these counts."""
-    return np.cumsum(counts) - counts
-
-
-def _Take(positions: np.ndarray, *arrays: np.ndarray) -> list[np.ndarray]:
-    return [a.take(positions) for a in arrays]
 
 
 class StabilityFeatureComputer:
@@ -580,8 +490,9 @@ class StabilityFeatureComputer:
 
     Precomputes the object's geometry in its placement frame once per distinct R_FO, and a
     bucketed copy of the base once per distinct placement frame; batches of candidates that
-    share a rotation are then computed with array operations over all their nearby base points
-    at once. Reuse one computer for many calls on the same object and base."""
+    share a rotation are then computed by the compiled kernel (`stability_kernel`), which
+    walks each candidate's nearby base buckets. Reuse one computer for many calls on the same
+    object and base."""
 
     def __init__(
         self,
@@ -609,7 +520,7 @@ class StabilityFeatureComputer:
     def feature_names(self) -> list[str]:
         return self._params.feature_names()
 
-    def Compute(self, X_WO: np.ndarray, batch_size: int = 96) -> np.ndarray:
+    def Compute(self, X_WO: np.ndarray) -> np.ndarray:
         """Features (n, D) of the object at each pose X_WO (4x4 or (n, 4, 4))."""
         poses = RequirePoses(X_WO)
         out = np.empty((len(poses), self._params.num_features))
@@ -623,9 +534,7 @@ class StabilityFeatureComputer:
             rotation = self._Rotation(poses[members[0], :3, :3])
             buckets = self._Buckets(rotation.R_FW)
             centroids = rotation.p_mean + poses[members, :3, 3] @ rotation.R_FW.T
-            for start in range(0, len(members), batch_size):
-                batch = slice(start, start + batch_size)
-                out[members[batch]] = self._Batch(rotation, buckets, centroids[batch])
+            out[members] = self._Batch(rotation, buckets, centroids)
         return out
 
     # -- precomputation ------------------------------------------------------------------------
@@ -646,44 +555,61 @@ class StabilityFeatureComputer:
             self._buckets[key] = _MakeBuckets(self._base, R_FW, self._bucket_size)
         return self._buckets[key]
 
-    # -- one batch of candidates sharing a rotation --------------------------------------------
+    # -- the candidates sharing a rotation ------------------------------------------------------
 
     def _Batch(
         self, rotation: _Rotation, buckets: _BaseBuckets, centroids: np.ndarray
     ) -> np.ndarray:
-        params, m = self._params, len(centroids)
-        # Supporting contacts, from the base points under the object's footprint.
-        seg, x, y, z, position = buckets.GatherRelative(
-            centroids, np.full(m, rotation.footprint_half_width)
+        params, geometry = self._params, rotation.geometry
+        out = np.empty((len(centroids), params.num_features))
+        fp = np.zeros(stability_kernel.NUM_FLOAT_PARAMS)
+        fp[stability_kernel.F_CONTACT_FRACTION] = params.contact_fraction
+        fp[stability_kernel.F_TIE_TOLERANCE] = params.contact_tie_tolerance_m
+        fp[stability_kernel.F_SUPPORT_TOLERANCE] = params.support_tolerance_m
+        fp[stability_kernel.F_LEVEL_TOLERANCE] = params.level_tolerance_m
+        fp[stability_kernel.F_NO_SUPPORT_FALLING] = params.no_support_falling_distance_m
+        fp[stability_kernel.F_CAGING_SCALE] = params.caging_scale
+        fp[stability_kernel.F_RATIO_CAP] = params.ratio_cap
+        fp[stability_kernel.F_COLUMN_SIZE] = params.column_size_m
+        fp[stability_kernel.F_HULL_AREA] = geometry.hull_area
+        fp[stability_kernel.F_RHO_MAX] = geometry.rho_max
+        fp[stability_kernel.F_FIELD_STEP] = rotation.field_step
+        fp[stability_kernel.F_HISTOGRAM_RADIUS] = rotation.histogram_radius
+        fp[stability_kernel.F_GATHER_PAD] = 1e-9 * rotation.gather_half_width
+        fp[stability_kernel.F_BUCKET_SIZE] = buckets.size
+        ip = np.zeros(stability_kernel.NUM_INT_PARAMS, dtype=np.int64)
+        ip[stability_kernel.I_ZONE_FEATURES] = params.zone_features
+        ip[stability_kernel.I_HEIGHT_N_R] = params.height_n_r
+        ip[stability_kernel.I_HEIGHT_N_THETA] = params.height_n_theta
+        ip[stability_kernel.I_HIST_N_RHO] = params.hist_n_rho
+        ip[stability_kernel.I_HIST_N_Z] = params.hist_n_z
+        ip[stability_kernel.I_HIST_RATIO] = params.hist_ratio
+        ip[stability_kernel.I_COLUMNS_X], ip[stability_kernel.I_COLUMNS_Y] = geometry.column_counts
+        ip[stability_kernel.I_BUCKETS_X], ip[stability_kernel.I_BUCKETS_Y] = buckets.shape
+        stability_kernel.CandidateFeatures(
+            np.ascontiguousarray(centroids, dtype=np.float64),
+            buckets.x,
+            buckets.y,
+            buckets.z,
+            buckets.index,
+            buckets.starts,
+            buckets.origin,
+            geometry.lo,
+            geometry.hi,
+            rotation.bottom_flat,
+            np.ascontiguousarray(geometry.hull_vertices),
+            rotation.z_sorted,
+            rotation.object_histogram,
+            rotation.field,
+            rotation.field_origin,
+            rotation.footprint,
+            rotation.space,
+            np.stack(CagingBox(geometry, params)),
+            fp,
+            ip,
+            out,
         )
-        contacts = _BatchContacts(rotation, buckets, centroids, x, y, z, seg, position, params)
-        # Everything else, from the union of the caging space, the histogram cylinder and the
-        # relative-height cylinder about the lowest contact.
-        axis = contacts.lowest
-        vertices = rotation.geometry.hull_vertices
-        radius = np.sqrt(
-            np.max(
-                (vertices[None, :, 0] - axis[:, None, 0]) ** 2
-                + (vertices[None, :, 1] - axis[:, None, 1]) ** 2,
-                axis=1,
-            )
-        )
-        pad = 1e-9 * rotation.gather_half_width
-        seg, x, y, z, position = buckets.GatherShapes(
-            centroids,
-            rotation.space[:, :2],
-            [
-                (np.zeros((m, 2)), np.full(m, rotation.histogram_radius + pad)),
-                (axis[:, :2], radius * (1 + 1e-9) + pad),
-            ],
-        )
-        parts = [contacts.features]
-        parts += _BatchCaging(rotation, x, y, z, seg, m, contacts.highest_z, params)
-        parts += [
-            _BatchRelativeHeights(rotation, buckets, x, y, z, seg, position, axis, radius, params)
-        ]
-        parts += _BatchHistograms(rotation, x, y, z, seg, m, params)
-        return np.concatenate(parts, axis=1)
+        return out
 
 
 def _BucketSize(radius_m: float) -> float:
@@ -746,8 +672,7 @@ def _MakeBuckets(base_cloud: Cloud, R_FW: np.ndarray, size: float) -> _BaseBucke
         x=np.ascontiguousarray(sorted_y[:, 0]),
         y=np.ascontiguousarray(sorted_y[:, 1]),
         z=np.ascontiguousarray(sorted_y[:, 2]),
-        index=order,
-        by_index=y,
+        index=order.astype(np.int64),
         origin=origin,
         size=size,
         shape=shape,
@@ -755,306 +680,18 @@ def _MakeBuckets(base_cloud: Cloud, R_FW: np.ndarray, size: float) -> _BaseBucke
     )
 
 
-@dataclass(frozen=True)
-class _ContactBatch:
-    features: np.ndarray  # (m, 10) the contact features.
-    highest_z: np.ndarray  # (m,) highest contact, or the object's bottom without contacts.
-    lowest: np.ndarray  # (m, 3) lowest contact point, or (0, 0, bottom) without contacts.
+def CompileKernel() -> None:
+    """Compiles the feature kernel (`stability_kernel`) into numba's on-disk cache, so that the
+    first real call does not pay for it (`make` runs this after installing)."""
+    g = np.linspace(-0.05, 0.05, 6)
+    x, y, z = (a.ravel() for a in np.meshgrid(g, g, g, indexing="ij"))
+    box = Cloud(np.column_stack([x, y, 0.5 * z]))
+    plane = Cloud(np.column_stack([2 * x, 2 * y, np.zeros_like(x)]))
+    X_WO = np.eye(4)
+    X_WO[2, 3] = 0.025
+    for kind in KINDS:
+        ComputeStabilityFeatures(box, plane, X_WO, kind=kind)
 
 
-def _SegmentArgExtreme(
-    values: np.ndarray,
-    seg_rank: np.ndarray,
-    starts: np.ndarray,
-    tie_key: Callable[[np.ndarray], np.ndarray],
-    largest: bool,
-) -> np.ndarray:
-    """Per segment (grouped rows, `starts` of the non-empty ones, `seg_rank` each row's rank
-    among them) the row of the largest (smallest) value; ties go to the smallest
-    `tie_key(rows)`."""
-    reduce = np.maximum if largest else np.minimum
-    best = reduce.reduceat(values, starts)
-    rows = np.flatnonzero(values == best.take(seg_rank))  # The (few) rows attaining it.
-    rows = rows[np.lexsort((tie_key(rows), seg_rank.take(rows)))]
-    first = np.flatnonzero(np.diff(seg_rank.take(rows), prepend=-1))
-    return rows[first]
-
-
-def _BatchContacts(
-    rotation: _Rotation,
-    buckets: _BaseBuckets,
-    centroids: np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    seg: np.ndarray,
-    position: np.ndarray,
-    params: StabilityParams,
-) -> _ContactBatch:
-    geometry, m = rotation.geometry, len(centroids)
-    (fx0, fy0), (fx1, fy1) = rotation.footprint
-    pick = np.flatnonzero((x >= fx0) & (x <= fx1) & (y >= fy0) & (y <= fy1))
-    x, y, z, seg, position = _Take(pick, x, y, z, seg, position)
-    column, inside = ColumnIndex(geometry, x, y, params.column_size_m)
-    gap = rotation.bottom_flat.take(np.where(inside, column, len(rotation.bottom_flat) - 1)) - z
-    pick = np.flatnonzero((gap >= -params.support_tolerance_m) & (gap < np.inf))
-    x, y, z, seg, position, gap = _Take(pick, x, y, z, seg, position, gap)
-
-    # The top `contact_fraction` of the supports, widened to ties with the smallest gap.
-    n_under = np.bincount(seg, minlength=m)
-    has = n_under > 0
-    starts = _Starts(n_under)
-    smallest = np.full(m, np.inf)
-    if len(gap):
-        smallest[has] = np.minimum.reduceat(gap, starts[has])
-    threshold = smallest + params.contact_tie_tolerance_m
-    n_tied = np.bincount(seg, weights=gap <= np.repeat(threshold, n_under), minlength=m)
-    k = np.maximum(1, np.ceil(params.contact_fraction * n_under - 1e-9)).astype(np.int64)
-    for g in np.flatnonzero(has & (n_tied < k)):
-        segment = gap[starts[g] : starts[g] + n_under[g]]
-        threshold[g] = np.partition(segment, k[g] - 1)[k[g] - 1]
-    pick = np.flatnonzero(gap <= np.repeat(threshold, n_under))
-    x, y, z, seg, position = _Take(pick, x, y, z, seg, position)
-
-    count = np.bincount(seg, minlength=m)
-    safe = np.maximum(count, 1)
-    d = [c - np.repeat(np.bincount(seg, c, minlength=m) / safe, count) for c in (x, y, z)]
-    cov = np.empty((m, 3, 3))
-    for a in range(3):
-        for b in range(a, 3):
-            cov[:, a, b] = cov[:, b, a] = np.bincount(seg, d[a] * d[b], minlength=m) / safe
-    eig = np.maximum(np.linalg.eigvalsh(cov)[:, ::-1], 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratios = np.where(eig[:, :1] > 0, eig[:, 1:] / eig[:, :1], 0.0)
-    distance, area = _BatchHulls(x, y, count)
-    features = np.column_stack(
-        [
-            np.where(has, smallest, params.no_support_falling_distance_m),
-            cov[:, 0, 0] + cov[:, 1, 1],
-            cov[:, 2, 2],
-            eig,
-            ratios,
-            np.where(has, distance, -geometry.rho_max),
-            area / geometry.hull_area,
-        ]
-    )
-    lowest = np.tile([0.0, 0.0, geometry.lo[2]], (m, 1))
-    highest_z = np.full(m, geometry.lo[2])
-    if len(seg):
-        rank = np.repeat(np.arange(int(has.sum())), count[has])
-        starts = _Starts(count)[has]
-        row = _SegmentArgExtreme(z, rank, starts, lambda r: buckets.index[position[r]], False)
-        lowest[has] = buckets.by_index[buckets.index[position[row]]] - centroids[has]
-        highest_z[has] = np.maximum.reduceat(z, starts)
-    return _ContactBatch(features, highest_z, lowest)
-
-
-def _BatchHulls(x: np.ndarray, y: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance of the origin to, and area of, the convex hull of each segment's points
-    ((x, y) grouped by segment, `count` per segment). Segments without points give 0, 0.
-
-    Exact and vectorised over segments: points strictly inside the octagon of the 8 extreme
-    points are dropped (Akl-Toussaint); the rest are ordered by angle about the octagon's
-    vertex mean, and points making a non-left turn with their neighbours are removed until
-    none is left, which leaves the hull counter-clockwise. Collinear segments keep their two
-    extreme points (area 0)."""
-    m = len(count)
-    distance, area = np.zeros(m), np.zeros(m)
-    has = np.flatnonzero(count > 0)
-    if not len(has):
-        return distance, area
-    starts = _Starts(count)[has]
-    rank = np.repeat(np.arange(len(has)), count[has])
-    s, d = x + y, y - x
-    projections = np.stack([x, s, y, d, -x, -s, -y, -d])  # (8, n) counter-clockwise.
-    best = np.maximum.reduceat(projections, starts, axis=1)
-    rows = np.where(projections == best.take(rank, axis=1), np.arange(len(x)), len(x))
-    octagon = np.minimum.reduceat(rows, starts, axis=1)  # (8, h) first extreme rows.
-    ox, oy = x.take(octagon), y.take(octagon)
-    # Edge k of the octagon as a x + b y + c > 0 strictly inside; a degenerate edge excludes
-    # nothing (a = b = 0, c = 1).
-    ex, ey = np.roll(ox, -1, axis=0) - ox, np.roll(oy, -1, axis=0) - oy
-    degenerate = (ex == 0) & (ey == 0)
-    c = np.where(degenerate, 1.0, ey * ox - ex * oy)
-    side = (-ey).T.take(rank, axis=0) * x[:, None] + ex.T.take(rank, axis=0) * y[:, None]
-    side += c.T.take(rank, axis=0)
-    strictly_inside = np.all(side > 1e-15, axis=1)
-    strictly_inside[octagon.reshape(-1)] = False  # Its vertices stay (a lone point too).
-    keep = np.flatnonzero(~strictly_inside)
-    cx, cy = ox.mean(axis=0), oy.mean(axis=0)
-    x, y, rank = x[keep], y[keep], rank[keep]
-    dx, dy = x - cx.take(rank), y - cy.take(rank)
-    angle = np.arctan2(dy, dx)
-    order = np.lexsort((dx * dx + dy * dy, angle, rank))
-    x, y, rank = x[order], y[order], rank[order]
-    # Collinear segments: their two extreme points along the wider axis.
-    wide_x = (ox.max(axis=0) - ox.min(axis=0)) >= (oy.max(axis=0) - oy.min(axis=0))
-    end_x = np.where(wide_x, ox[[0, 4]], ox[[2, 6]])  # (2, h) the x- or y-extremes.
-    end_y = np.where(wide_x, oy[[0, 4]], oy[[2, 6]])
-    collinear = np.zeros(len(has), dtype=bool)
-    while True:
-        n_seg = np.bincount(rank, minlength=len(has))
-        first = _Starts(n_seg).take(rank)
-        last = first + n_seg.take(rank) - 1
-        row = np.arange(len(x))
-        prev = np.where(row == first, last, row - 1)
-        nxt = np.where(row == last, first, row + 1)
-        turn = (x - x.take(prev)) * (y.take(nxt) - y) - (y - y.take(prev)) * (x.take(nxt) - x)
-        reflex = turn <= 0
-        if not reflex.any():
-            break
-        left = n_seg - np.bincount(rank[reflex], minlength=len(has))
-        collinear |= left < 3
-        drop = reflex | collinear.take(rank)
-        keep = np.flatnonzero(~drop)
-        x, y, rank = x[keep], y[keep], rank[keep]
-    # The hull polygons (counter-clockwise), then the collinear segments as two-point polygons.
-    n_seg = np.bincount(rank, minlength=len(has))
-    first = _Starts(n_seg).take(rank)
-    nxt = np.where(np.arange(len(x)) == first + n_seg.take(rank) - 1, first, np.arange(len(x)) + 1)
-    two = np.flatnonzero(collinear)
-    vx = np.concatenate([x, end_x[0, two], end_x[1, two]])
-    vy = np.concatenate([y, end_y[0, two], end_y[1, two]])
-    wx = np.concatenate([x.take(nxt), end_x[1, two], end_x[0, two]])
-    wy = np.concatenate([y.take(nxt), end_y[1, two], end_y[0, two]])
-    owner = np.concatenate([rank, two, two])
-    ex, ey = wx - vx, wy - vy
-    polygon_area = 0.5 * np.bincount(owner, vx * wy - vy * wx, minlength=len(has))
-    length_sq = ex * ex + ey * ey
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inward = np.where(length_sq > 0, (vx * ey - vy * ex) / np.sqrt(length_sq), np.inf)
-    nearest_inward = np.full(len(has), np.inf)
-    np.minimum.at(nearest_inward, owner, inward)
-    t = np.clip(-(vx * ex + vy * ey) / np.maximum(length_sq, 1e-300), 0.0, 1.0)
-    outside = np.full(len(has), np.inf)
-    np.minimum.at(outside, owner, np.sqrt((vx + t * ex) ** 2 + (vy + t * ey) ** 2))
-    inside = ~collinear & (polygon_area > 0) & (nearest_inward >= 0)
-    distance[has] = np.where(inside, nearest_inward, -outside)
-    area[has] = np.where(collinear, 0.0, np.maximum(polygon_area, 0.0))
-    return distance, area
-
-
-def _BatchCaging(
-    rotation: _Rotation,
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    seg: np.ndarray,
-    m: int,
-    highest_contact_z: np.ndarray,
-    params: StabilityParams,
-) -> list[np.ndarray]:
-    """The fractions below/above the area and, with zone features, the column heights and
-    horizontal distances."""
-    geometry = rotation.geometry
-    pick = np.flatnonzero(CagingInside(geometry, (x, y, z), params))
-    x, y, z, seg = _Take(pick, x, y, z, seg)
-    zx, zy, zz = CagingZoneIndex(geometry, (x, y, z), params)
-    area_z = np.full(m, -np.inf)
-    np.maximum.at(area_z, seg, z)
-    area_z = np.where(np.isfinite(area_z), area_z, highest_contact_z)
-    n = len(rotation.z_sorted)
-    below = np.searchsorted(rotation.z_sorted, area_z - params.level_tolerance_m) / n
-    above = n - np.searchsorted(rotation.z_sorted, area_z + params.level_tolerance_m, "right")
-    parts = [below[:, None], (above / n)[:, None]]
-    if not params.zone_features:
-        return parts
-    heights = np.full(m * 9, -np.inf)
-    np.maximum.at(heights, seg * 9 + zx * 3 + zy, z)
-    empty_height = -0.5 * (params.caging_scale - 1) * geometry.height
-    heights = np.where(np.isfinite(heights), heights - geometry.lo[2], empty_height)
-    walls = np.abs(z - geometry.lo[2]) > params.contact_tie_tolerance_m
-    pick = np.flatnonzero(walls & ((zx != 1) | (zy != 1)))
-    x, y, seg, zx, zy, zz = _Take(pick, x, y, seg, zx, zy, zz)
-    horizontal = _Bilinear(rotation, x, y)
-    distances = np.full(m * 12, np.inf)
-    key = seg * 12 + zz * 4
-    for direction, (zone, side) in enumerate(((zx, 0), (zx, 2), (zy, 0), (zy, 2))):
-        pick = np.flatnonzero(zone == side)
-        np.minimum.at(distances, key.take(pick) + direction, horizontal.take(pick))
-    empty_distance = params.caging_scale * float(np.hypot(*geometry.extent[:2]))
-    distances = np.where(np.isfinite(distances), distances, empty_distance)
-    return parts + [heights.reshape(m, 9), distances.reshape(m, 12)]
-
-
-def _Bilinear(rotation: _Rotation, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The distance field at (x, y), bilinearly interpolated."""
-    f = rotation.field
-    nx, ny = f.shape
-    u = (x - rotation.field_origin[0]) / rotation.field_step
-    v = (y - rotation.field_origin[1]) / rotation.field_step
-    i = np.clip(np.floor(u).astype(np.int64), 0, nx - 2)
-    j = np.clip(np.floor(v).astype(np.int64), 0, ny - 2)
-    fu, fv = u - i, v - j
-    flat, k = f.reshape(-1), i * ny + j
-    bottom = flat.take(k) * (1 - fu) + flat.take(k + ny) * fu
-    top = flat.take(k + 1) * (1 - fu) + flat.take(k + ny + 1) * fu
-    return bottom * (1 - fv) + top * fv
-
-
-def _BatchRelativeHeights(
-    rotation: _Rotation,
-    buckets: _BaseBuckets,
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    seg: np.ndarray,
-    position: np.ndarray,
-    axis: np.ndarray,
-    radius: np.ndarray,
-    params: StabilityParams,
-) -> np.ndarray:
-    """The relative-height cylinders of `radius` (m,) about each candidate's lowest contact
-    `axis` (m, 3), from base points (x, y, z) relative to the centroids."""
-    geometry, m = rotation.geometry, len(axis)
-    n_r, n_theta = params.height_n_r, params.height_n_theta
-    half_height = 0.5 * params.caging_scale * geometry.height
-    count = np.bincount(seg, minlength=m)  # seg is sorted: expand with repeat, not take.
-    ox = x - np.repeat(axis[:, 0], count)
-    oy = y - np.repeat(axis[:, 1], count)
-    distance_sq = ox * ox
-    distance_sq += oy * oy
-    inside = distance_sq <= np.repeat(radius * radius, count)
-    inside &= z >= geometry.centre[2] - half_height
-    inside &= z <= geometry.centre[2] + half_height
-    pick = np.flatnonzero(inside)
-    seg, ox, oy, z, distance_sq = _Take(pick, seg, ox, oy, z, distance_sq)
-    out = np.zeros((m, n_r * n_theta))
-    if not len(seg):
-        return out
-    count = np.bincount(seg, minlength=m)
-    has = count > 0
-    rank = np.repeat(np.arange(int(has.sum())), count[has])
-    highest = _SegmentArgExtreme(
-        z, rank, _Starts(count)[has], lambda r: buckets.index[position[pick[r]]], largest=True
-    )
-    reference = np.zeros(m)
-    far = np.sqrt(distance_sq[highest]) > 1e-12
-    reference[np.flatnonzero(has)[far]] = np.arctan2(oy[highest[far]], ox[highest[far]])
-    azimuth = np.arctan2(oy, ox)
-    azimuth -= np.repeat(reference, count)
-    cells = HeightCells(distance_sq, azimuth, np.repeat(radius, count), n_r, n_theta)
-    top = np.full(m * n_r * n_theta, -np.inf)
-    np.maximum.at(top, seg * (n_r * n_theta) + cells, z)
-    top = top.reshape(m, n_r * n_theta)
-    return np.where(np.isfinite(top), (top - axis[:, 2:3]) / geometry.height, 0.0)
-
-
-def _BatchHistograms(
-    rotation: _Rotation,
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    seg: np.ndarray,
-    m: int,
-    params: StabilityParams,
-) -> list[np.ndarray]:
-    n_cells = params.hist_n_rho * params.hist_n_z
-    cells, inside = HistogramBins(rotation.geometry, (x, y, z), params.hist_n_rho, params.hist_n_z)
-    key = seg * n_cells + cells
-    base = np.bincount(key, weights=inside, minlength=m * n_cells).reshape(m, n_cells)
-    obj = np.broadcast_to(rotation.object_histogram, (m, n_cells))
-    parts = [obj, base]
-    if params.hist_ratio:
-        parts.append(RatioHistogram(obj, base, params.ratio_cap))
-    return parts
+if __name__ == "__main__":
+    CompileKernel()
