@@ -459,9 +459,11 @@ def SamplePlacements(
     locations = SampleLocations(base_cloud, spacing_m=spacing_m, jitter=jitter, seed=seed)
     rotations = _cube_rotations()
     poses, configs, n_penetrating = [], [], 0
-    chunk = max(1, 500_000 // len(object_cloud))
     for j in configurations:
         p_rotated = object_cloud.xyz @ rotations[j].T
+        # The compiled grid path takes every location at once; the array path goes in chunks.
+        on_grid = _ColumnShifts(locations - p_rotated[:, :2].mean(axis=0), surface.height_map)
+        chunk = len(locations) if on_grid is not None else max(1, 500_000 // len(object_cloud))
         for start in range(0, len(locations), chunk):
             p_WO, keep, penetrating = _LowerAndTest(
                 p_rotated, locations[start : start + chunk], surface, penetration_tolerance_m

@@ -20,6 +20,7 @@ import numpy as np
 from pydrake.geometry import (
     CollisionFilterDeclaration,
     MakeRenderEngineVtk,
+    Mesh,
     Meshcat,
     RenderEngineVtkParams,
     Role,
@@ -97,8 +98,10 @@ def MakeStation(
         _set_robot_defaults(plant, robot, scenario)
         _filter_robot_self_collisions(plant, scene_graph, robot)
 
-    # Add the cameras.
+    # Add the cameras (VTK throws on a glTF whose textures are missing: name the file first).
     cameras = _camera_configs(scenario, robot)
+    if cameras:
+        _require_gltf_resources(scene_graph, source)
     for config in cameras:
         _add_camera(builder, plant, scene_graph, config, source, scenario)
 
@@ -224,6 +227,50 @@ def _camera_configs(scenario: Scenario, robot: RobotAssembly | None) -> list[Cam
         config.name = name
         configs.append(config)
     return configs
+
+
+def MissingGltfResources(gltf: Path) -> list[str]:
+    """The files a glTF names (images and buffers, not data URIs) that are missing or empty."""
+    import json
+    from urllib.parse import unquote
+
+    try:
+        document = json.loads(gltf.read_text())
+    except (OSError, ValueError) as e:
+        return [f"{gltf} itself ({e})"]
+    missing = []
+    for entry in document.get("images", []) + document.get("buffers", []):
+        uri = entry.get("uri")
+        if not uri or uri.startswith("data:"):
+            continue
+        path = gltf.parent / unquote(uri)
+        if not path.is_file() or path.stat().st_size == 0:
+            missing.append(str(path))
+    return missing
+
+
+def _require_gltf_resources(scene_graph, source: str) -> None:
+    """Raises ScenarioError naming the glTF and its first missing file, if any perceivable
+    glTF mesh of the scene lacks a texture or buffer file."""
+    inspector = scene_graph.model_inspector()
+    checked: set[str] = set()
+    for geometry_id in inspector.GetAllGeometryIds(Role.kPerception):
+        shape = inspector.GetShape(geometry_id)
+        if not isinstance(shape, Mesh) or shape.extension() != ".gltf":
+            continue
+        mesh_source = shape.source()
+        if not mesh_source.is_path():
+            continue
+        gltf = str(mesh_source.path())
+        if gltf in checked:
+            continue
+        checked.add(gltf)
+        missing = MissingGltfResources(Path(gltf))
+        if missing:
+            raise ScenarioError(
+                f"{source}: mesh {gltf}: missing or empty file {missing[0]} (the renderer cannot "
+                "load a glTF without its textures)"
+            )
 
 
 def _add_camera(

@@ -90,3 +90,88 @@ def test_solve_writes_the_plan_json(tmp_path):
                           "score"}  # fmt: skip
         assert p["base"] in {"table", "dish_rack", "plate_1", "plate_3", "cup_1", "box_2"}
     assert data["objective"] == pytest.approx(sum(p["score"] for p in data["plan"]), abs=1e-6)
+
+
+def _gltf_box_with_texture(folder, image: str) -> str:
+    """An SDFormat box whose visual is a glTF naming the texture file `image`."""
+    import base64
+
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    positions = np.asarray(box.vertices, dtype=np.float32)
+    indices = np.asarray(box.faces, dtype=np.uint16).reshape(-1)
+    uv = np.zeros((len(positions), 2), dtype=np.float32)
+    data = indices.tobytes() + positions.tobytes() + uv.tobytes()
+    n_i, n_p = indices.nbytes, positions.nbytes
+    gltf = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "buffers": [
+            {
+                "byteLength": len(data),
+                "uri": "data:application/octet-stream;base64," + base64.b64encode(data).decode(),
+            }
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": n_i, "target": 34963},
+            {"buffer": 0, "byteOffset": n_i, "byteLength": n_p, "target": 34962},
+            {"buffer": 0, "byteOffset": n_i + n_p, "byteLength": uv.nbytes, "target": 34962},
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5123, "count": len(indices), "type": "SCALAR"},
+            {
+                "bufferView": 1,
+                "componentType": 5126,
+                "count": len(positions),
+                "type": "VEC3",
+                "min": positions.min(axis=0).tolist(),
+                "max": positions.max(axis=0).tolist(),
+            },
+            {"bufferView": 2, "componentType": 5126, "count": len(positions), "type": "VEC2"},
+        ],
+        "images": [{"uri": image}],
+        "textures": [{"source": 0}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "meshes": [
+            {
+                "primitives": [
+                    {
+                        "attributes": {"POSITION": 1, "TEXCOORD_0": 2},
+                        "indices": 0,
+                        "material": 0,
+                    }
+                ]
+            }
+        ],
+    }
+    (folder / "box.gltf").write_text(json.dumps(gltf))
+    sdf = folder / "box.sdf"
+    sdf.write_text(
+        """<?xml version="1.0"?>
+<sdf version="1.7"><model name="textured_box"><link name="body">
+  <inertial><mass>0.2</mass><inertia><ixx>3e-4</ixx><iyy>3e-4</iyy><izz>3e-4</izz>
+    <ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>
+  <visual name="v"><geometry><mesh><uri>box.gltf</uri></mesh></geometry></visual>
+  <collision name="c"><geometry><box><size>0.1 0.1 0.1</size></box></geometry></collision>
+</link></model></sdf>"""
+    )
+    return str(sdf)
+
+
+def test_place_names_a_gltf_texture_that_is_missing_in_one_line(tmp_path, capsys):
+    sdf = _gltf_box_with_texture(tmp_path, "box_texture.png")
+    code = main(
+        ["place", "--area", _table_file(), "--object", sdf, "--json", str(tmp_path / "x.json")]
+    )
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert str(tmp_path / "box.gltf") in err and str(tmp_path / "box_texture.png") in err
+    from station.builder import MissingGltfResources
+
+    assert MissingGltfResources(tmp_path / "box.gltf") == [str(tmp_path / "box_texture.png")]
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (128, 128, 128)).save(tmp_path / "box_texture.png")
+    assert MissingGltfResources(tmp_path / "box.gltf") == []

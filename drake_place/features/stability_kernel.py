@@ -17,7 +17,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import config, njit, prange
+
+# OpenMP first: numba's default order tries TBB first, which warns when the installed TBB is too
+# old, and its fallback (workqueue) is not safe to call from several threads at once.
+config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 
 # Indices into the kernel's float parameters.
 F_CONTACT_FRACTION = 0
@@ -356,12 +360,27 @@ def CandidateFeatures(
         h_reach = fp[F_HISTOGRAM_RADIUS] + fp[F_GATHER_PAD] + 1e-7
         x_lo = min(space[0, 0], -h_reach, axis[0] - reach) - 1e-7
         x_hi = max(space[1, 0], h_reach, axis[0] + reach) + 1e-7
-        y_lo = min(space[0, 1], -h_reach, axis[1] - reach) - 1e-7
-        y_hi = max(space[1, 1], h_reach, axis[1] + reach) + 1e-7
         x0, x1 = _BucketRange(c[0] + x_lo, c[0] + x_hi, b_origin[0], size, nbx)
-        y0, y1 = _BucketRange(c[1] + y_lo, c[1] + y_hi, b_origin[1], size, nby)
+        # Each bucket column only spans the rows the three shapes cross there.
+        row_lo = np.empty(x1 - x0 + 1, dtype=np.int64)
+        row_hi = np.empty(x1 - x0 + 1, dtype=np.int64)
         n = 0
         for i in range(x0, x1 + 1):
+            xa = b_origin[0] + i * size - c[0]
+            xb = xa + size
+            lo_y, hi_y = np.inf, -np.inf
+            if xb >= space[0, 0] - 1e-7 and xa <= space[1, 0] + 1e-7:
+                lo_y, hi_y = space[0, 1], space[1, 1]
+            for ox, oy, r in ((0.0, 0.0, h_reach), (axis[0], axis[1], reach)):
+                dx = max(0.0, xa - ox, ox - xb)
+                if dx <= r:
+                    half = math.sqrt(max(r * r - dx * dx, 0.0))
+                    lo_y, hi_y = min(lo_y, oy - half), max(hi_y, oy + half)
+            if lo_y > hi_y:
+                row_lo[i - x0], row_hi[i - x0] = 0, -1
+                continue
+            y0, y1 = _BucketRange(c[1] + lo_y - 1e-7, c[1] + hi_y + 1e-7, b_origin[1], size, nby)
+            row_lo[i - x0], row_hi[i - x0] = y0, y1
             n += starts[i * nby + y1 + 1] - starts[i * nby + y0]
         hx, hy, hz, hd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         h_index = np.empty(n, dtype=np.int64)
@@ -371,6 +390,9 @@ def CandidateFeatures(
         distances[:] = np.inf
         counts[:] = 0.0
         for i in range(x0, x1 + 1):
+            y0, y1 = row_lo[i - x0], row_hi[i - x0]
+            if y1 < y0:
+                continue
             for p in range(starts[i * nby + y0], starts[i * nby + y1 + 1]):
                 x, y, z = bx[p] - c[0], by[p] - c[1], bz[p] - c[2]
                 # Caging space.
