@@ -218,34 +218,3 @@ def PairsOutsideCliques(pairs: np.ndarray, cliques: sp.csr_matrix) -> np.ndarray
     together = sp.triu(cliques.T @ cliques, k=1).tocoo()
     covered = together.row.astype(np.int64) * n + together.col
     return pairs[~np.isin(pairs[:, 0] * n + pairs[:, 1], covered)]
-
-
-def OverlappingPairsWith(
-    rows: np.ndarray,
-    area: np.ndarray,
-    owner: np.ndarray,
-    p_xy: np.ndarray,
-    half: np.ndarray,
-    yaw: np.ndarray,
-    tolerance_m: float = 1e-6,
-) -> np.ndarray:
-    """Overlapping pairs with at least one member in `rows` (the other any candidate of the same
-    area and another object). Returns (p, 2) indices, a < b, sorted and unique."""
-    rows = np.unique(np.asarray(rows, dtype=np.int64))
-    radius = np.hypot(half[:, 0], half[:, 1])
-    a_all, b_all = [], []
-    for r in np.unique(area[rows]):
-        members = np.flatnonzero(area == r)
-        queries = rows[area[rows] == r]
-        tree = cKDTree(p_xy[members])
-        near = tree.query_ball_point(p_xy[queries], radius[queries] + radius[members].max())
-        counts = np.array([len(n) for n in near])
-        a_all.append(np.repeat(queries, counts))
-        b_all.append(members[np.concatenate([np.asarray(n, dtype=np.int64) for n in near])])
-    if not a_all:
-        return np.zeros((0, 2), dtype=np.int64)
-    a, b = np.concatenate(a_all), np.concatenate(b_all)
-    keep = owner[a] != owner[b]
-    a, b = a[keep], b[keep]
-    hit = BoxesOverlap(p_xy[a], half[a], yaw[a], p_xy[b], half[b], yaw[b], tolerance_m)
-    return np.unique(_sorted_pairs(a[hit], b[hit]), axis=0)

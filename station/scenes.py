@@ -423,10 +423,6 @@ def scenario_text(spec: SceneSpec, library: Library) -> str:
     return header + body
 
 
-def _kitchen_counter(prefix: str, x: float, y: float, yaw: float, asset: str) -> AreaPlacement:
-    return AreaPlacement(f"{prefix}", asset, "world", (x, y), yaw)
-
-
 SCENES: tuple[SceneSpec, ...] = (
     SceneSpec(
         "starter",

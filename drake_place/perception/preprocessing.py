@@ -129,17 +129,3 @@ def EstimateNormals(
     flip = np.sum(normals * towards, axis=1) < 0
     normals[flip] *= -1
     return Cloud(cloud.xyz, cloud.rgb, _unit(normals), cloud.labels)
-
-
-def Preprocess(
-    cloud: Cloud,
-    voxel_m: float,
-    config: PreprocessConfig = PreprocessConfig(),
-    p_WViewpoint: Sequence[float] | None = None,
-) -> Cloud:
-    """Voxel down-sampling, statistical outlier removal, then normals (see EstimateNormals)."""
-    cloud = VoxelDownsample(cloud, voxel_m)
-    cloud = RemoveStatisticalOutliers(cloud, config.outlier_neighbors, config.outlier_std_ratio)
-    return EstimateNormals(
-        cloud, config.normal_radius_m, config.normal_max_neighbors, p_WViewpoint=p_WViewpoint
-    )
