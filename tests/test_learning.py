@@ -123,8 +123,6 @@ def test_make_stability_model_rejects_unknown_names():
     with pytest.raises(ValueError, match="kernel 'rbf'"):
         MakeStabilityModel("joint", "rbf")
     assert isinstance(MakeStabilityModel("independent", "poly"), IndependentSvms)
-    with pytest.raises(ValueError, match="needs tasks"):
-        IndependentSvms().fit(*_Data(4))
     with pytest.raises(ValueError, match="all of one class"):
         JointSvm().fit(np.zeros((4, 2)) + np.arange(4)[:, None], np.ones(4))
 

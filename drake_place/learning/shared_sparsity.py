@@ -9,8 +9,9 @@ by none). The training program is a Drake MathematicalProgram
 Readings made here:
 - Features are standardised with a `StandardScaler` fitted on all training rows (as for the
   other SVMs), so one lambda means the same for every feature.
-- The slack penalty of a row is C, times its class weight with `class_weight="balanced"`
-  (n_i / (2 n_i,class) within its task i, as `IndependentSvms` does per task).
+- The slack penalty of a row is C, times its class weight: with `class_weight="balanced"`
+  n_i / (2 n_i,class) within its task i (as `IndependentSvms` does per task); with a dict
+  {label: weight}, the weight of its label (1 for a label not in it), as SVC does.
 - A task whose training rows all have one label cannot have a bounded bias; it is left out of
   the program and gets a constant decision (+1 or -1), and no vote (as in `IndependentSvms`).
 - `max_rows_per_task`: at most this many training rows per task, drawn at random with
@@ -24,12 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_place.learning.forms import QuadraticForms
-from drake_place.learning.svm import (
-    BinaryLabels,
-    CheckFeatures,
-    PlacementSvmBase,
-    TaskIndex,
-)
+from drake_place.learning.svm import PlacementSvmBase, TaskIndex
 
 
 def _StratifiedSubset(
@@ -60,7 +56,7 @@ class SharedSparsitySvm(PlacementSvmBase):
         *,
         lambda_s: float = 1.0,
         lambda_b: float = 10.0,
-        class_weight: str | None = None,
+        class_weight: str | dict | None = None,
         max_rows_per_task: int | None = None,
         solver: str = "clarabel",
         tol: float = 1e-8,
@@ -80,15 +76,14 @@ class SharedSparsitySvm(PlacementSvmBase):
     ) -> SharedSparsitySvm:
         from optimization.shared_sparsity_program import SolveSharedSparsity
 
-        X = CheckFeatures(X)
-        y = BinaryLabels(y)
-        if len(y) != len(X):
-            raise ValueError(f"y: {len(y)} labels for {len(X)} rows")
+        X, labels, y = self._ValidateFit(X, y)
         tasks = TaskIndex(tasks, len(X))
         if tasks is None:
             tasks = np.zeros(len(X), dtype=np.int64)
-        if self.class_weight not in (None, "balanced"):
-            raise ValueError(f"class_weight {self.class_weight!r}: expected None or 'balanced'")
+        if not (self.class_weight in (None, "balanced") or isinstance(self.class_weight, dict)):
+            raise ValueError(
+                f"class_weight {self.class_weight!r}: expected None, 'balanced' or a dict"
+            )
         Z = self._FitScaler(X)
         self.tasks_, index = np.unique(tasks, return_inverse=True)
         n_tasks, d = len(self.tasks_), Z.shape[1]
@@ -107,6 +102,9 @@ class SharedSparsitySvm(PlacementSvmBase):
                 for label in (True, False):
                     count = np.sum(positive == label)
                     cost[positive == label] *= len(task_rows) / (2.0 * max(count, 1))
+            elif isinstance(self.class_weight, dict):
+                for label, weight in self.class_weight.items():
+                    cost[labels[task_rows] == label] *= float(weight)
             rows.append(task_rows)
             costs.append(cost)
         rows = np.concatenate(rows)
