@@ -1,5 +1,6 @@
 """Runs every benchmark and prints one JSON line per result:
-{"name": ..., "value": ..., "unit": ..., "baseline": ..., "ratio": ...}.
+{"name": ..., "value": ..., "unit": ..., "baseline": ..., "ratio": ...} (strict JSON: a value
+that was not measured, NaN, is written as null; see drake_place.json_lines).
 
 Each `benchmarks/bench_*.py` module exposes BENCHMARKS, a list of functions returning such rows.
 Baselines are measured side by side in the same run wherever there is something to compare with;
@@ -10,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import pkgutil
 import sys
 from pathlib import Path
@@ -27,6 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default="", help="run benchmarks whose name contains this")
     args = parser.parse_args(argv)
+    from drake_place.json_lines import JsonLine
     from drake_place.json_output import RunRecord
 
     run = RunRecord()
@@ -38,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
                 baseline = row.get("baseline")
                 row["ratio"] = row["value"] / baseline if baseline and row["value"] else None
                 row["run"] = run
-                print(json.dumps(row), flush=True)
+                print(JsonLine(row), flush=True)
     return 0
 
 

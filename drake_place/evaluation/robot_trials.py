@@ -24,14 +24,14 @@ that failed: perception, scoring, program, ik, trajectory, grasp_slip, unstable.
 
 from __future__ import annotations
 
-import json
-import os
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from drake_place.json_lines import AppendJsonLine, JsonLinesError, ReadJsonLines
 
 MODELS = ("SESO", "NENO")
 MODES = ("known", "raw")
@@ -71,33 +71,27 @@ class TrialRecords:
     def __init__(self, path: Path):
         self.path = Path(path)
         self.records: dict[str, dict] = {}
-        lines = self.path.read_text().splitlines() if self.path.is_file() else []
-        for number, line in enumerate(lines, start=1):
-            if not line.strip():
-                continue
-            try:
-                record = json.loads(line)
-                self.records[record["id"]] = record
-            except (ValueError, KeyError, TypeError):
-                if number < len(lines):
-                    raise RecordsError(
-                        f"{self.path}:{number}: not a trial record (expected a JSON object "
-                        "with an 'id')"
-                    ) from None
-                # The last line, cut short by an interruption: dropped, its trial runs again.
-                tmp = self.path.with_suffix(self.path.suffix + ".tmp")
-                tmp.write_text("".join(x + "\n" for x in lines[:-1]))
-                os.replace(tmp, self.path)
+        if not self.path.is_file():
+            return
+        try:
+            # A last line cut short by an interruption is dropped: its trial runs again.
+            rows = ReadJsonLines(self.path, drop_cut_last_line=True)
+        except JsonLinesError as e:
+            raise RecordsError(f"{e}; expected trial records, one JSON object a line") from None
+        for number, record in rows:
+            if not (isinstance(record, dict) and "id" in record):
+                raise RecordsError(
+                    f"{self.path}:{number}: not a trial record (expected a JSON object "
+                    "with an 'id')"
+                )
+            self.records[record["id"]] = record
 
     def __contains__(self, key: TrialKey) -> bool:
         return key.Id() in self.records
 
     def Append(self, record: dict) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with self.path.open("a") as f:
-            f.write(json.dumps(record, sort_keys=True) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        """Appends `record` as a line (non-finite numbers as null) and keeps it."""
+        AppendJsonLine(self.path, record, sort_keys=True)
         self.records[record["id"]] = record
 
     def CheckReusable(self, record_id: str, expected: dict) -> None:
