@@ -72,7 +72,8 @@ system-deps:
 	fi
 
 # Debian's chromium for the browser tests (tests/test_browser.py), only when no Chromium is on
-# PATH: about 120 MB to download, 400 MB installed.
+# PATH: about 120 MB to download, 400 MB installed. Playwright (a Python dependency) drives it;
+# `playwright install` (a browser download of Playwright's own) is not needed.
 .PHONY: browser-deps test-browser
 browser-deps:
 	@if ! command -v chromium >/dev/null 2>&1 && ! command -v chromium-browser >/dev/null 2>&1 \

@@ -13,7 +13,11 @@ import numpy as np
 import pytest
 
 from drake_place.scene_view import WriteStaticHtml
-from drake_place.visualization.headless_browser import FindChromium, HeadlessChromium
+from drake_place.visualization.headless_browser import (
+    BrowserError,
+    FindChromium,
+    HeadlessChromium,
+)
 
 pytestmark = [
     pytest.mark.browser,
@@ -99,6 +103,40 @@ def _AssertNothingLeftTheFile(browser: HeadlessChromium) -> None:
     assert remote == [], f"the page asked the network for {remote}"
     blocked = [c for c in browser.console if "Content Security Policy" in c or "Refused" in c]
     assert blocked == [], blocked
+
+
+def test_the_browser_records_requests_console_and_errors(tmp_path):
+    """What `_AssertNothingLeftTheFile` relies on: a remote request is recorded (and goes
+    nowhere: offline, no host name resolves), and so are a Content Security Policy refusal,
+    console messages and uncaught exceptions. `.invalid` names never resolve anywhere."""
+    page = tmp_path / "probe.html"
+    page.write_text(
+        "<html><head><meta http-equiv='Content-Security-Policy' content=\"img-src 'self'\">"
+        "</head><body><img src='http://cdn.example.invalid/blocked.png'><script>"
+        "console.log('hello', 1);"
+        "window.fetched = fetch('http://api.example.invalid/x').then(() => 'ok', () => 'failed');"
+        "setTimeout(() => { throw new Error('boom'); }, 0);"
+        "</script></body></html>"
+    )
+    with HeadlessChromium(window_size=(320, 200), offline=True) as browser:
+        browser.Open(page.as_uri())
+        assert browser.Evaluate("window.fetched") == "failed"  # Promises are awaited.
+        assert browser.WaitFor("document.readyState === 'complete' && 42") == 42
+        browser.WaitFor("new Promise(d => setTimeout(() => d(true), 50))")
+        png = browser.Screenshot()
+        with pytest.raises(BrowserError, match="nonexistent is not defined"):
+            browser.Evaluate("nonexistent.property")
+        with pytest.raises(BrowserError, match="still falsy"):
+            browser.WaitFor("false", timeout_s=0.2)
+        with pytest.raises(BrowserError, match="missing.html"):
+            browser.Open((tmp_path / "missing.html").as_uri())
+        requests, console = list(browser.requests), list(browser.console)
+    assert png.startswith(b"\x89PNG") and _Pixels(png).shape == (200, 320, 3)
+    assert requests[0] == page.as_uri()
+    assert "http://api.example.invalid/x" in requests
+    assert any("Content Security Policy" in c and "blocked.png" in c for c in console), console
+    assert "console.log: hello 1" in console
+    assert any(c.startswith("exception:") and "boom" in c for c in console), console
 
 
 @pytest.fixture
