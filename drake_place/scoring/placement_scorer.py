@@ -104,18 +104,6 @@ class ScorerConfig:
             raise ValueError(f"keep_per_pair must be >= 1 or None, got {self.keep_per_pair}")
 
 
-@dataclass(frozen=True)
-class ScoredPair:
-    """Scores of one object's candidates on one base (for reports and `place`)."""
-
-    object: str
-    base: str
-    X_WO: np.ndarray  # (n, 4, 4) object (cloud frame) poses.
-    configuration: np.ndarray  # (n,)
-    stability: np.ndarray  # (n,) log psi_s
-    semantic: float  # log psi_p of the pair
-
-
 @dataclass(frozen=True, eq=False)
 class ScoringResult:
     """`RankedPlacements` for the planner, and the seconds each step took."""
