@@ -548,7 +548,7 @@ DESIGNS: dict[tuple[str, str], tuple[Callable[[str, np.random.Generator], AreaMo
     ("floor", "ground"): (floor, 2),
     ("couch", "three_seat"): (couch, 2),
     ("recycle_bin", "round"): (recycle_bin, 2),
-    ("whiteboard", "tray"): (whiteboard, 1),
+    ("whiteboard", "tray"): (whiteboard, 2),
 }
 
 AREA_KINDS: tuple[str, ...] = tuple(dict.fromkeys(kind for kind, _ in DESIGNS))

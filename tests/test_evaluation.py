@@ -473,10 +473,14 @@ def test_table6_with_synthetic_semantic_features():
     signal = [i for i, n in enumerate(names) if n.endswith("_product")][::4]
     X[:, signal] += 2.0 * (grade >= 2)[:, None]
 
-    folds = []
+    folds, area_folds = [], []
 
-    def load(dataset_dir, seed, train_objects):
-        folds.append(train_objects)
+    def load(dataset_dir, seed, train_objects, train_areas=None):
+        if train_areas is None:
+            folds.append(train_objects)
+        else:
+            assert train_objects is None
+            area_folds.append(train_areas)
         return X, grade, object_id, area_id, manifest, names
 
     result = RunTable6(Path("unused"), make_model=StandInModel, load=load, progress=False)
@@ -484,14 +488,19 @@ def test_table6_with_synthetic_semantic_features():
     assert folds[0] is None and len(folds) == 4
     assert [len(f) for f in folds[1:]] == [4, 4, 4]
     assert not {"mug_1", "mug_2"} & set(folds[1])
+    # And one per held-out area (LOAO), without its cloud.
+    assert [set(areas) - set(f) for f in area_folds] == [{a} for a in areas]
     RunTable6(Path("unused"), make_model=StandInModel, load=load, vocabulary="object")
     assert len(folds) == 4 + 1 + len(objects) + 3  # Per object, and per category (LOCO).
     _check_rows(result.rows)
     rows = {
         (r["method"], r["kernel"], r["object"]): r
         for r in result.rows
-        if r["scenario"] != "leave-one-category-out"
+        if r["scenario"] not in ("leave-one-category-out", "leave-one-area-out")
     }
+    loao = [r for r in result.rows if r["scenario"] == "leave-one-area-out"]
+    assert {(r["method"], r["kernel"]) for r in loao} == {("all", "poly")}
+    assert all(r["paper"]["AUC"] is None for r in loao)
     assert rows[("chance", None, "average")]["AUC"] == 0.5
     assert rows[("all", "poly", "average")]["paper"]["AUC"] == 0.90
     assert rows[("bow", "linear", "average")]["AUC"] > 0.7

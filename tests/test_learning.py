@@ -191,6 +191,20 @@ def test_score_adds_the_two_log_potentials():
         model.Score(X, np.zeros((3, 7)))
 
 
+def test_the_semantic_log_potential_is_bounded_to_its_training_range(tmp_path):
+    model = _PlacementModel()
+    X, _ = _Data(12, n=200, d=7)
+    X *= 50.0  # Far outside the training features: the kernel extrapolates.
+    raw = model.semantic.decision_function(X)
+    model.semantic_range = (-1.5, 0.75)
+    assert raw.min() < -1.5 and raw.max() > 0.75
+    bounded = model.SemanticLogPotential(X)
+    np.testing.assert_array_equal(bounded, np.clip(raw, -1.5, 0.75))
+    loaded = LoadPlacementModel(model.Save(tmp_path / "bounded.npz"))
+    assert loaded.semantic_range == (-1.5, 0.75)
+    np.testing.assert_array_equal(loaded.SemanticLogPotential(X), bounded)
+
+
 def test_a_file_of_another_version_or_format_is_refused_by_name(tmp_path):
     path = _PlacementModel().Save(tmp_path / "model.npz")
     with np.load(path) as data:
@@ -270,6 +284,8 @@ def test_train_command_writes_a_loadable_model(tiny_dataset, small_semantic_data
     assert model.stability.get_params()["lambda_s"] == 1.0
     assert len(model.stability_feature_names) == 145 and len(model.semantic_feature_names) == 801
     assert model.metadata["stability_dataset"]["name"] == "tiny"
+    low, high = model.semantic_range  # The semantic scores of its training pairs.
+    assert low < high
     # The same command and seed write the same bytes.
     again = tmp_path / "again.npz"
     argv[argv.index(str(out))] = str(again)

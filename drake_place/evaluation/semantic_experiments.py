@@ -47,18 +47,24 @@ TABLE6_MODELS = (
     ("bow", "poly"),
     ("all", "poly"),
 )
-# (dataset_dir, seed, train_objects) -> (X, grade, object_id, area_id, manifest, feature_names).
-SemanticLoader = Callable[[Path, int, Sequence[str] | None], tuple]
+# (dataset_dir, seed, train_objects, train_areas=None) -> (X, grade, object_id, area_id,
+# manifest, feature_names).
+SemanticLoader = Callable[..., tuple]
 
 
 def DefaultSemanticLoader(
-    dataset_dir: Path, seed: int, train_objects: Sequence[str] | None = None
+    dataset_dir: Path,
+    seed: int,
+    train_objects: Sequence[str] | None = None,
+    train_areas: Sequence[str] | None = None,
 ) -> tuple:
     """`drake_place.learning.semantic_data.SemanticFeatures`: the features with the bag-of-words
-    vocabulary learnt on the clouds of `train_objects` and the areas (None: every object)."""
+    vocabulary learnt on the clouds of `train_objects` and `train_areas` (None: all of them)."""
     from drake_place.learning.semantic_data import SemanticFeatures
 
-    return SemanticFeatures(dataset_dir, seed=seed, train_objects=train_objects)
+    return SemanticFeatures(
+        dataset_dir, seed=seed, train_objects=train_objects, train_areas=train_areas
+    )
 
 
 def SemanticModelFactory(C: float = 1.0, class_weight: str | None = "balanced") -> ModelFactory:
@@ -87,6 +93,13 @@ def SemanticGroupColumns(feature_names: Sequence[str]) -> dict[str, np.ndarray]:
     return groups
 
 
+def BoundedDecisions(estimator, X_train: np.ndarray, X_test: np.ndarray) -> np.ndarray:
+    """The fitted estimator's decision values on X_test, clipped to their range on X_train: a
+    pair unlike any in training gets at most the best training score, not an extrapolation."""
+    train = estimator.decision_function(X_train, tasks=None)
+    return np.clip(estimator.decision_function(X_test, tasks=None), train.min(), train.max())
+
+
 def _extents(lo: Sequence[float], hi: Sequence[float]) -> np.ndarray:
     return np.subtract(hi, lo)
 
@@ -100,6 +113,7 @@ def RunTable6(
     category_models: Sequence[tuple[str, str]] = (("all", "linear"), ("all", "poly")),
     vocabulary: str = "category",
     progress: bool = True,
+    area_models: Sequence[tuple[str, str]] = (("all", "poly"),),
 ) -> ExperimentResult:
     """Table VI: area selection per object category (AUC), leave-one-object-out.
 
@@ -110,7 +124,11 @@ def RunTable6(
     vocabulary that has seen neither the test object nor its siblings; the SVMs still train on
     the siblings); "all": none (every cloud, the test object's too; unsupervised, but a leak).
     `category_models` are also run leave-one-category-out (every object of the test object's
-    category out of training: a new kind of object), rows without the paper's figures."""
+    category out of training: a new kind of object), and `area_models` leave-one-area-out (every
+    pair of the test area out of training, and its cloud out of the vocabulary: an area the
+    model has never seen, as every scene's areas are to a deployed model); rows without the
+    paper's figures. Every learnt score is bounded to the range of the fold's decision values
+    on its training pairs (`BoundedDecisions`), as the scorer bounds the shipped model's."""
     from tqdm import tqdm
 
     from station.library import LoadLibrary
@@ -141,11 +159,16 @@ def RunTable6(
         )
         paper_method = method if kernel is None else f"{KERNEL_PREFIX[kernel]}-{method}"
         # The paper's figures stand beside its protocol's rows only.
-        paper_table = paper_figures.TABLE6 if scenario != "leave-one-category-out" else {}
+        paper_table = (
+            paper_figures.TABLE6
+            if scenario == "baseline" or scenario == ("leave-one-object-out")
+            else {}
+        )
         for c, summary in per_category.items():
             paper = paper_figures.Lookup(paper_table, paper_method, c)
             rows.append(MakeRow(scenario, method, kernel, "object", c, summary, paper))
-        label = paper_method if scenario != "leave-one-category-out" else f"{paper_method} (LOCO)"
+        short = {"leave-one-category-out": " (LOCO)", "leave-one-area-out": " (LOAO)"}
+        label = paper_method + short.get(scenario, "")
         curves[label] = MeanRocCurve(scores, valid, object_id)
 
     # Baselines.
@@ -171,6 +194,10 @@ def RunTable6(
             features[key] = X if not held_out.any() else load(Path(dataset_dir), seed, others)[0]
         return np.asarray(features[key], dtype=float)
 
+    def area_fold_features(area: int) -> np.ndarray:
+        others = [a for i, a in enumerate(manifest["areas"]) if i != area]
+        return np.asarray(load(Path(dataset_dir), seed, None, others)[0], dtype=float)
+
     def vocabulary_fold(test_object: int) -> tuple[str, np.ndarray]:
         if vocabulary == "object":
             return f"object {test_object}", object_id == test_object
@@ -186,20 +213,28 @@ def RunTable6(
         test = np.flatnonzero(row_category == c)
         split = Split(f"leave out {c}", np.flatnonzero(row_category != c), test)
         folds.append(("leave-one-category-out", split, category_models))
+    if area_models:
+        for a in np.unique(area_id):
+            test = np.flatnonzero(area_id == a)
+            split = Split(f"leave out {manifest['areas'][a]}", np.flatnonzero(area_id != a), test)
+            folds.append(("leave-one-area-out", split, area_models))
     scores = {(scenario, m): np.zeros(len(valid)) for scenario, _, ms in folds for m in ms}
     for scenario, split, fold_models in tqdm(folds, desc="table6 folds", disable=not progress):
         if not fold_models or len(np.unique(y[split.train])) < 2:
             continue
         if scenario == "leave-one-object-out":
             X_fold = fold_features(*vocabulary_fold(int(object_id[split.test][0])))
-        else:
+        elif scenario == "leave-one-category-out":
             c = str(row_category[split.test][0])
             X_fold = fold_features(f"category {c}", row_category == c)
+        else:
+            X_fold = area_fold_features(int(area_id[split.test][0]))
         for group, kernel in fold_models:
             estimator = make_model("joint", kernel, seed)
-            estimator.fit(X_fold[split.train][:, columns[group]], y[split.train], tasks=None)
-            scores[(scenario, (group, kernel))][split.test] = estimator.decision_function(
-                X_fold[split.test][:, columns[group]], tasks=None
+            train = X_fold[split.train][:, columns[group]]
+            estimator.fit(train, y[split.train], tasks=None)
+            scores[(scenario, (group, kernel))][split.test] = BoundedDecisions(
+                estimator, train, X_fold[split.test][:, columns[group]]
             )
     for (scenario, (group, kernel)), s in scores.items():
         add(group, kernel, s, scenario)
@@ -213,7 +248,10 @@ def RunTable6(
             f"{len(np.unique(area_id))} areas; an area is valid when its preference grade is at "
             "least good (2).",
             "Leave-one-object-out (the paper's protocol; siblings of the test object stay in "
-            "training); leave-one-category-out rows (ours) hold out its whole category. "
+            "training); leave-one-category-out rows (ours) hold out its whole category; "
+            "leave-one-area-out rows (ours) hold out one area (its pairs and its cloud), so each "
+            "area is scored by a model that has never seen it. Learnt scores are clipped to "
+            "the range of the fold's training scores. "
             "`average` is the mean over categories. The paper's 16 "
             "categories are not ours (its headers are illegible in our copy), so only its "
             "averages stand beside ours.",

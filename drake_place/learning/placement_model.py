@@ -3,7 +3,8 @@
 The stability model (any of `svm` / `shared_sparsity`, with its scaler) scores a candidate's
 stability features: log psi_s = its decision value (voting over the training tasks, as for a
 new object and area). The semantic model (`SemanticSvm` with its FPFH vocabulary) scores the
-(object, base) pair's semantic features: log psi_p. A placement must be stable and preferred,
+(object, base) pair's semantic features: log psi_p, bounded to the range of its values on the
+training pairs. A placement must be stable and preferred,
 so the total log-potential is their sum (Eq. 6-9). Saved to one versioned `.npz` (see
 `model_file`; no pickle). `DefaultModelPath()` is the shipped model (`drake_place/models/`).
 """
@@ -52,6 +53,10 @@ class PlacementModel:
     semantic_params: SemanticParams = field(default_factory=SemanticParams)
     semantic_feature_names: list[str] = field(default_factory=list)
     metadata: dict[str, Any] = field(default_factory=dict)  # How it was trained (JSON).
+    # [min, max] of the semantic decision values on the training pairs: log psi_p is clipped to
+    # it, so an (object, base) pair unlike any in training gets at most the best score seen,
+    # not an extrapolation of the kernel (None: unbounded, as files before issue 21).
+    semantic_range: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         n = self.stability.n_features_in_
@@ -76,7 +81,10 @@ class PlacementModel:
         X = np.atleast_2d(np.asarray(semantic_features, dtype=np.float64))
         if self.semantic is None:
             return np.zeros(len(X))
-        return self.semantic.decision_function(X)
+        values = self.semantic.decision_function(X)
+        if self.semantic_range is not None:
+            values = np.clip(values, *self.semantic_range)
+        return values
 
     def Score(
         self, stability_features: np.ndarray, semantic_features: np.ndarray | None
@@ -122,6 +130,9 @@ class PlacementModel:
             "semantic_params": dataclasses.asdict(self.semantic_params),
             "semantic_feature_names": list(self.semantic_feature_names),
             "metadata": self.metadata,
+            "semantic_range": None
+            if self.semantic_range is None
+            else [float(v) for v in self.semantic_range],
         }
         if self.semantic is not None:
             semantic_header, semantic_arrays = self.semantic.ExportArrays("semantic/")
@@ -161,6 +172,9 @@ def LoadPlacementModel(path: Path) -> PlacementModel:
             semantic_params=SemanticParams(**header["semantic_params"]),
             semantic_feature_names=header["semantic_feature_names"],
             metadata=header.get("metadata", {}),
+            semantic_range=None
+            if header.get("semantic_range") is None
+            else tuple(float(v) for v in header["semantic_range"]),
         )
     except (KeyError, TypeError) as e:
         raise ModelFileError(f"{path}: incomplete {FORMAT} version {VERSION} ({e})") from e

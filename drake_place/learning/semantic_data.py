@@ -16,9 +16,10 @@ from the clouds of its objects and areas, computed here:
   cloud's word histogram is computed from its cached signatures (for clouds of more than
   `MAX_SIGNATURES` points, a random sample of them estimates the histogram).
 
-For leave-one-out evaluation call `SemanticFeatures(dir, train_objects=[...])` per fold: only
-the vocabulary is refitted (the areas, all present in training, and the training objects), from
-the cache. `SemanticFeatures` with `train_objects=None` fits it on every object and area.
+For leave-one-out evaluation call `SemanticFeatures(dir, train_objects=[...])` (or
+`train_areas=[...]` when areas are held out) per fold: only the vocabulary is refitted, on the
+training clouds, from the cache. `SemanticFeatures` with both None fits it on every object and
+area.
 """
 
 from __future__ import annotations
@@ -338,6 +339,7 @@ def LoadSemanticData(
     train_objects: Sequence[str] | None = None,
     params: SemanticParams | None = None,
     progress: bool = False,
+    train_areas: Sequence[str] | None = None,
 ) -> SemanticData:
     """The features of a semantic dataset's pairs; see `SemanticFeatures`."""
     from drake_place.labeling.dataset_build import LoadDataset
@@ -351,7 +353,11 @@ def LoadSemanticData(
     unknown = sorted(set(objects) - set(manifest["objects"]))
     if unknown:
         raise ValueError(f"train_objects: not objects of {dataset_dir}: {', '.join(unknown)}")
-    vocabulary = FitVocabulary(clouds, [*objects, *manifest["areas"]], params, random_state=seed)
+    areas = manifest["areas"] if train_areas is None else list(train_areas)
+    unknown = sorted(set(areas) - set(manifest["areas"]))
+    if unknown:
+        raise ValueError(f"train_areas: not areas of {dataset_dir}: {', '.join(unknown)}")
+    vocabulary = FitVocabulary(clouds, [*objects, *areas], params, random_state=seed)
     object_names = [manifest["objects"][i] for i in arrays["object_id"]]
     area_names = [manifest["areas"][i] for i in arrays["area_id"]]
     X = PairFeatures(clouds, vocabulary, object_names, area_names, params)
@@ -375,10 +381,12 @@ def SemanticFeatures(
     train_objects: Sequence[str] | None = None,
     params: SemanticParams | None = None,
     progress: bool = False,
+    train_areas: Sequence[str] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict, list[str]]:
     """(X (n, 801), grade (n,), object_id (n,), area_id (n,), manifest, feature_names) of a
-    semantic dataset's pairs. The vocabulary is learnt on the clouds of `train_objects` (names)
-    and of every area; None: of every object and area. `seed` seeds the clouds and k-means."""
+    semantic dataset's pairs. The vocabulary is learnt on the clouds of `train_objects` and
+    `train_areas` (names; None: every object, every area). `seed` seeds the clouds and
+    k-means."""
     data = LoadSemanticData(
         dataset_dir,
         seed=seed,
@@ -386,5 +394,6 @@ def SemanticFeatures(
         train_objects=train_objects,
         params=params,
         progress=progress,
+        train_areas=train_areas,
     )
     return data.X, data.grade, data.object_id, data.area_id, data.manifest, data.feature_names

@@ -238,6 +238,8 @@ def TrainPlacementModel(
         "rows": int(len(data.X)),
     }
     model.semantic = semantic
+    training_scores = semantic.decision_function(data.X)
+    model.semantic_range = (float(training_scores.min()), float(training_scores.max()))
     model.vocabulary = data.vocabulary
     model.semantic_params = data.params
     model.semantic_feature_names = list(data.feature_names)

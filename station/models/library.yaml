@@ -2202,3 +2202,10 @@ areas:
   bbox_min: [0.0, -0.665561, 0.920304]
   bbox_max: [0.0875, 0.665561, 1.825304]
   surface_height_m: null
+- name: whiteboard_tray_2
+  kind: whiteboard
+  design: tray
+  file: package://drake_place/models/areas/whiteboard_tray_2.sdf
+  bbox_min: [0.0, -0.604117, 0.950591]
+  bbox_max: [0.0875, 0.604117, 1.855591]
+  surface_height_m: null
