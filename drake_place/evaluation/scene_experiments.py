@@ -10,6 +10,7 @@ the arm (`execute`): one `RunScenario` per task, its objects' outcomes measured 
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,6 +92,8 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
     scenarios = {scene: _Load(scene, config.max_objects)[0] for scene in config.scenes}
     model_path = Path(config.model) if config.model is not None else DefaultModelPath()
     LoadPlacementModelForUser(model_path)  # A bad model file fails now, in this process.
+    # Records of another model (the same path retrained) are not reused.
+    model_digest = hashlib.sha256(model_path.read_bytes()).hexdigest()[:16]
     records = TrialRecords(config.records)
     wanted = []
     jobs = []
@@ -100,7 +103,11 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
                 m: _Id(scene, m, trial, config.max_objects, config.execute) for m in config.methods
             }
             for i in ids.values():
-                expected = {"seed": config.seed + trial, "model_file": str(model_path)}
+                expected = {
+                    "seed": config.seed + trial,
+                    "model_file": str(model_path),
+                    "model_digest": model_digest,
+                }
                 records.CheckReusable(i, expected)
             wanted += ids.values()
             if config.run and any(i not in records.records for i in ids.values()):
@@ -129,6 +136,7 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
                     "seed": config.seed + trial,
                     "max_objects": config.max_objects,
                     "model_file": str(model_path),
+                    "model_digest": model_digest,
                     "executed": config.execute,
                     "num_objects": len(scenario.objects),
                     "num_areas": len(scenario.area_kinds),

@@ -12,6 +12,10 @@ Methods, all on the same perceived clouds and the same sampled candidates:
 object gets one area drawn (seeded) among those it has candidates on, no stacking; ties between
 equal baseline scores are broken at random (seeded), and the placement program keeps the
 footprints apart.
+- `table-oracle` (ours, not the paper's): our stability scores and candidates, but the semantic
+  log-potential replaced by one read from the preference table itself (ORACLE_LOG_POTENTIAL of
+  the object's grade on the area's kind; a stacked candidate gets that of grade 1): a bound on
+  what learnt semantics can reach, so the gap to it splits into semantics and the rest.
 
 Judging (the paper asked two human raters; here everything is computed):
 - stable: `station.layout_settling.SettleLayout`: the placed objects released together at their
@@ -37,7 +41,10 @@ import numpy as np
 
 from drake_place.evaluation.baselines import HorizontalScores, VerticalScores
 
-METHODS = ("vertical", "horizontal", "prior", "ours")
+METHODS = ("vertical", "horizontal", "prior", "ours", "table-oracle")
+# The oracle's semantic log-potential per preference grade (0 wrong .. 3 best): a wrong area
+# outweighs any stability difference, good and best ones add what our learnt scores do.
+ORACLE_LOG_POTENTIAL = {0: -10.0, 1: -1.0, 2: 1.0, 3: 2.0}
 VERTICAL_PRIOR_KINDS = frozenset(
     {"dish_rack", "stemware_holder", "pen_holder", "hook", "hanging_rod", "utensil_organizer"}
 )
@@ -92,6 +99,41 @@ def BaselineRanked(ranked, objects, area_kinds: dict[str, str], method: str, see
     subset = dataclasses.replace(subset, stability=score, preference=np.zeros(len(keep)))
     problem = dataclasses.replace(problem, direct=subset, stacked=StackedCandidates.Empty())
     return RankedPlacements(problem, ranked.X_WO_direct[keep], np.zeros((0, 4, 4)), ranked.X_OM)
+
+
+def OracleRanked(ranked, categories: dict[str, str], area_kinds: dict[str, str]):
+    """The RankedPlacements of `table-oracle`: every candidate's semantic log-potential set
+    from the preference table (ORACLE_LOG_POTENTIAL of the grade of the object's category,
+    `categories` by object name, on the area's kind); stacked candidates get grade 1's."""
+    from station.library import LoadLibrary
+
+    library = LoadLibrary()
+    problem = ranked.problem
+    direct, stacked = problem.direct, problem.stacked
+    objects = [o.name for o in problem.objects]
+    areas = [a.name for a in problem.areas]
+
+    def potential(obj: str, area: str) -> float:
+        try:
+            grade = library.grade(categories[obj], area_kinds[area])
+        except KeyError:
+            grade = 0
+        return ORACLE_LOG_POTENTIAL[int(grade)]
+
+    table = {(i, r): potential(o, a) for i, o in enumerate(objects) for r, a in enumerate(areas)}
+    preference = np.array(
+        [
+            table[(int(i), int(r))]
+            for i, r in zip(direct.object_index, direct.area_index, strict=True)
+        ]
+    )
+    direct = dataclasses.replace(direct, preference=preference)
+    stacked = dataclasses.replace(
+        stacked, preference=np.full(len(stacked.stability), ORACLE_LOG_POTENTIAL[1])
+    )
+    return dataclasses.replace(
+        ranked, problem=dataclasses.replace(problem, direct=direct, stacked=stacked)
+    )
 
 
 def AreaOfPile(base: str, bases: dict[str, str], area_kinds: dict[str, str]) -> str:
@@ -227,6 +269,7 @@ def PlanAndJudge(
     layouts; per method: objects (judged), stable/correct/preferred %, score, per-area
     scores, unplaced names and seconds."""
     from drake_place.planning import PlanScenario, SolveRanked
+    from station.control.controller import ObjectAssets
 
     start = time.perf_counter()
     scene = PlanScenario(
@@ -238,6 +281,10 @@ def PlanAndJudge(
         start = time.perf_counter()
         if method == "ours":
             plan = scene.plan
+        elif method == "table-oracle":
+            categories = {n: a.category for n, a in ObjectAssets(scenario).items()}
+            ranked = OracleRanked(scene.ranked, categories, dict(scenario.area_kinds))
+            plan = SolveRanked(ranked, solver="lp", top_k=10, allow_unplaced=True)
         else:
             ranked = BaselineRanked(
                 scene.ranked, scene.objects, dict(scenario.area_kinds), method, seed
