@@ -25,11 +25,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "experiment",
         metavar="EXPERIMENT",
-        choices=(*TABLES, "features", "ilp-scale"),
+        choices=(*TABLES, "features", "ilp-scale", "semantic-audit"),
         help="table1 (feature ablation, SESO), table2 (baselines, SESO, NENO), table5 (raw "
         "clouds), table6 (semantic area selection); features (the shared-sparsity stability "
         "model's weights per feature, of --model); ilp-scale (solve time and gap against the "
-        "number of objects, from --bench-json)",
+        "number of objects, from --bench-json); semantic-audit (a model's semantic scores of "
+        "every (object, area) pair of --scenes on perceived and on exact clouds, beside the "
+        "preference grades)",
     )
     parser.add_argument("--json", type=Path, default=None, help="write the rows as JSON here")
     parser.add_argument("--markdown", type=Path, default=None, help="write the page here")
@@ -66,6 +68,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="placement-model file (default: the shipped drake_place/models/default_model.npz)",
     )
+    audit = parser.add_argument_group("semantic-audit")
+    audit.add_argument(
+        "--scenes",
+        default=None,
+        help="comma-separated scene names or YAML files (default: the five Table VII scenes); "
+        "the exact clouds come from the semantic dataset (--dataset, default "
+        "out/datasets/semantic), the model from --model",
+    )
     scale = parser.add_argument_group("ilp-scale")
     scale.add_argument(
         "--bench-json",
@@ -91,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
         written = _features(args)
     elif args.experiment == "ilp-scale":
         written = _ilp_scale(args)
+    elif args.experiment == "semantic-audit":
+        written = _semantic_audit(args)
     else:
         written = _table(args)
     for path in (written.json, written.markdown, written.plot, written.bars):
@@ -108,10 +120,12 @@ def _check_options(args: argparse.Namespace) -> None:
         "--from-json": args.from_json is not None,
         "--model": args.model is not None,
         "--bench-json": args.bench_json is not None,
+        "--scenes": args.scenes is not None,
     }
     allowed = {
         "features": {"--model"},
         "ilp-scale": {"--bench-json"},
+        "semantic-audit": {"--model", "--dataset", "--seed", "--scenes"},
     }.get(args.experiment, {"--dataset", "--seed", "--from-json"})
     for option, present in given.items():
         if present and option not in allowed:
@@ -121,7 +135,7 @@ def _check_options(args: argparse.Namespace) -> None:
     if args.experiment == "ilp-scale" and args.bench_json is None:
         raise UserError("ilp-scale: give the benchmark's JSON lines with --bench-json FILE")
     nothing = args.json is None and args.markdown is None and args.plots is None
-    if args.experiment in ("features", "ilp-scale") and nothing:
+    if args.experiment in ("features", "ilp-scale", "semantic-audit") and nothing:
         raise UserError(f"{args.experiment}: nothing to write; give --json, --markdown or --plots")
 
 
@@ -183,3 +197,27 @@ def _ilp_scale(args: argparse.Namespace):
         return WriteScaleReport(args.bench_json, args.json, args.markdown, args.plots)
     except BenchFileError as e:
         raise UserError(str(e)) from e
+
+
+def _semantic_audit(args: argparse.Namespace):
+    from drake_place.errors import UserError
+    from drake_place.evaluation.results import WrittenOutputs
+    from drake_place.evaluation.scene_experiments import TABLE7_SCENES
+    from drake_place.evaluation.semantic_audit import AuditMarkdown, RunSemanticAudit
+    from drake_place.json_output import WriteJson
+    from drake_place.labeling.dataset_build import DatasetError
+
+    scenes = [s for s in (args.scenes or ",".join(TABLE7_SCENES)).split(",") if s]
+    dataset = args.dataset if args.dataset is not None else Path("out/datasets/semantic")
+    try:
+        result = RunSemanticAudit(scenes, args.model, dataset, seed=args.seed)
+    except DatasetError as e:
+        raise UserError(f"--dataset {dataset}: {e}") from e
+    page = AuditMarkdown(result)
+    if args.json is not None:
+        WriteJson(args.json, result)
+    if args.markdown is not None:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
+        args.markdown.write_text(page)
+    print(page)
+    return WrittenOutputs(args.json, args.markdown, None, None)
