@@ -527,6 +527,12 @@ def test_evaluate_command_writes_the_json_rows(stability_dir, tmp_path):
     argv = ["evaluate", "table1", "--dataset", str(stability_dir), "--json", str(out)]
     argv += ["--markdown", str(tmp_path / "t1.md"), "--plots", str(tmp_path), "--seed", "1"]
     assert main(argv) == 0
-    rows = json.loads(out.read_text())["rows"]
-    _check_rows(rows)
+    written = json.loads(out.read_text())
+    _check_rows(written["rows"])
     assert (tmp_path / "table1_roc.png").is_file() and (tmp_path / "t1.md").is_file()
+    # What it ran on: the dataset's digest, the seed, the command and the commit.
+    manifest = json.loads((stability_dir / "manifest.json").read_text())
+    inputs = written["inputs"]
+    assert inputs["spec_digest"] == manifest["spec_digest"] and inputs["seed"] == 1
+    assert inputs["run"]["command"]
+    assert inputs["run"]["commit"]

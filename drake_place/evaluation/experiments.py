@@ -53,7 +53,26 @@ def RunExperiment(
         "table5": stability_experiments.RunTable5,
         "table6": semantic_experiments.RunTable6,
     }[experiment]
-    return run(dataset_dir, seed=seed, make_model=make_model, progress=progress)
+    result = run(dataset_dir, seed=seed, make_model=make_model, progress=progress)
+    result.inputs = ExperimentInputs(dataset_dir, seed)
+    return result
+
+
+def ExperimentInputs(dataset_dir: Path, seed: int) -> dict:
+    """The record of what an experiment ran on: the dataset's folder, spec name and digest, the
+    seed, and the command line and commit."""
+    import json
+
+    from drake_place.json_output import RunRecord
+
+    manifest = json.loads((Path(dataset_dir) / "manifest.json").read_text())
+    return {
+        "dataset": str(dataset_dir),
+        "spec": manifest.get("spec", {}).get("name"),
+        "spec_digest": manifest.get("spec_digest"),
+        "seed": seed,
+        "run": RunRecord(),
+    }
 
 
 def WriteOutputs(
@@ -111,7 +130,8 @@ def ReadExperimentJson(
         raise ValueError(f"experiment {experiment!r}: expected one of {sorted(DATASET_SPECS)}")
     json_path = Path(json_path)
     try:
-        rows = json.loads(json_path.read_text())["rows"]
+        data = json.loads(json_path.read_text())
+        rows = data["rows"]
     except OSError as e:
         raise MissingResultsError(f"{json_path}: cannot read it ({e.strerror})") from e
     except (ValueError, KeyError, TypeError) as e:
@@ -120,7 +140,12 @@ def ReadExperimentJson(
     if page is not None and Path(page).is_file():
         title, labels, notes = _ReadPage(Path(page).read_text())
     return ExperimentResult(
-        experiment, title or experiment, rows, notes=notes, column_labels=labels
+        experiment,
+        title or experiment,
+        rows,
+        notes=notes,
+        column_labels=labels,
+        inputs=data.get("inputs", {}) if isinstance(data, dict) else {},
     )
 
 

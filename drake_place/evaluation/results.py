@@ -44,9 +44,12 @@ class ExperimentResult:
     curves: dict[str, RocCurve] = field(default_factory=dict)  # By "scenario method (kernel)".
     notes: list[str] = field(default_factory=list)  # Protocol and caveats, printed under it.
     column_labels: dict[str, str] = field(default_factory=dict)  # Our group -> shown label.
+    # What it ran on: the dataset (folder, spec name and digest), the seed, and the run (the
+    # command line and commit, `json_output.RunRecord`); empty for a result re-read from rows.
+    inputs: dict = field(default_factory=dict)
 
     def as_json(self) -> dict:
-        return {"rows": self.rows}
+        return {"rows": self.rows, "inputs": self.inputs} if self.inputs else {"rows": self.rows}
 
 
 @dataclass(frozen=True)
