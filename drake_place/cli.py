@@ -22,6 +22,7 @@ from drake_place.errors import UserError
 # One line per subcommand module, in the order `--help` lists them.
 COMMANDS = [
     "drake_place.commands.scenarios",
+    "drake_place.commands.scenes",
     "drake_place.commands.assets",
     "drake_place.commands.show",
     "drake_place.commands.dataset",

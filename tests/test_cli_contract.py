@@ -29,9 +29,9 @@ MODULES = [importlib.import_module(name) for name in cli.COMMANDS]
 AREAS = REPO / "station/models/areas"
 OBJECTS = REPO / "station/models/objects"
 # Commands that produce a result, and their options that must exist.
-RESULT_COMMANDS = ["scenarios", "assets", "perceive", "train", "evaluate", "place", "solve",
-                   "demo", "run", "experiment"]  # fmt: skip
-RANDOM_COMMANDS = ["perceive", "train", "evaluate", "place", "solve", "demo", "run",
+RESULT_COMMANDS = ["scenarios", "scenes", "assets", "perceive", "train", "evaluate", "place",
+                   "solve", "demo", "run", "experiment"]  # fmt: skip
+RANDOM_COMMANDS = ["scenes", "perceive", "train", "evaluate", "place", "solve", "demo", "run",
                    "experiment"]  # fmt: skip
 
 
@@ -100,7 +100,7 @@ def test_every_example_parses_reads_what_exists_and_writes_under_out(module):
             assert str(value).startswith("out"), f"{module.NAME} example writes {value}"
 
 
-@pytest.mark.parametrize("name", ["scenarios", "assets", "show", "evaluate", "place"])
+@pytest.mark.parametrize("name", ["scenarios", "scenes", "assets", "show", "evaluate", "place"])
 def test_quick_examples_run_as_written(name, tmp_path, monkeypatch):
     (module,) = [m for m in MODULES if m.NAME == name]
     monkeypatch.chdir(_work_dir(tmp_path))
