@@ -24,15 +24,22 @@ Rows and baselines:
   exact solve is capped at `SCALE_EXACT_LIMIT_S` and its row says whether it proved optimality;
   `placement_scale_gap_to_bound` compares with HiGHS' dual bound (valid even when not optimal).
   Where enumerating every overlapping pair would be too large (n = 200), the exact solve keeps
-  them lazy (`IntegerNonOverlapMode`).
+  them lazy (`IntegerNonOverlapMode`). The LP method's time is split into `build`, `lp_solve`
+  (baseline: one Clp solve of the whole relaxed program per separation round, as
+  SolveRelaxationClp did before column generation, measured in the same run; `lp_bound` has that
+  solve's bound as baseline) and `rounding` (rounding + polish); `lp_method` is their sum
+  (baseline 5 s, the issue's target at n = 200). Every scale row carries its `inputs` (problem
+  size, seed, caps); benchmarks.run adds the command line and commit.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import time
+
+import numpy as np
+from pydrake.solvers import ClpSolver
 
 from optimization.placement_program import BuildPlacementProgram, ProgramOptions
 from optimization.polish import PolishPlan
@@ -67,23 +74,52 @@ def _lp_method(problem, top_k: int = 10, non_overlap: str = "cliques") -> dict:
     )
     lp = SolveRelaxationClp(program)
     start = time.perf_counter()
+    polish_s = 0.0
     if lp.integral:
         rounded = polished = program.Objective(lp.x.round())
     else:
-        result = RoundLpSolution(program.prog, lp.x, separate=program.SeparateOverlaps)
+        result = RoundLpSolution(
+            program.prog,
+            lp.x,
+            separate=program.SeparateOverlaps,
+            data=program.LinearData,
+            columns=lp.columns,
+        )
         rounded = None if result.x is None else program.Objective(result.x)
+        polish_start = time.perf_counter()
         x = PolishPlan(program, lp.x, result.x)
+        polish_s = time.perf_counter() - polish_start
         polished = None if x is None else program.Objective(x)
     return {
         "build_s": program.build_seconds,
         "lp_s": lp.seconds,
         "round_s": time.perf_counter() - start,
+        "polish_s": polish_s,
         "lp_bound": lp.objective,
         "lp_integral": lp.integral,
         "rounded": rounded,
         "polished": polished,
         "variables": program.num_variables,
         "constraints": program.num_constraints,
+    }
+
+
+def _whole_clp(problem, top_k: int = 10) -> dict:
+    """The LP relaxation as SolveRelaxationClp solved it before column generation: Clp on the
+    whole relaxed program, again after each separation round."""
+    program = BuildPlacementProgram(problem, ProgramOptions(top_k=top_k, relaxed=True))
+    solver, variables, solves = ClpSolver(), program.variables, 0
+    start = time.perf_counter()
+    while True:
+        solves += 1
+        result = solver.Solve(program.prog)
+        x = np.clip(result.GetSolution(variables), 0.0, 1.0)
+        if not result.is_success() or program.SeparateOverlaps(x) == 0:
+            break
+    return {
+        "lp_s": time.perf_counter() - start,
+        "lp_bound": program.Objective(x) if result.is_success() else None,
+        "solves": solves,
     }
 
 
@@ -104,14 +140,15 @@ def _exact(problem, top_k: int = 10, time_limit_s: float | None = None) -> dict:
     }
 
 
-def _gap_percent(exact: float | None, value: float | None) -> float:
+def _gap_percent(exact: float | None, value: float | None) -> float | None:
+    """None where either is missing (JSON null)."""
     if exact is None or value is None:
-        return math.nan
+        return None
     return 100.0 * (exact - value) / max(1e-9, abs(exact))
 
 
-def _number(value: float | None) -> float:
-    return math.nan if value is None else float(value)
+def _number(value: float | None) -> float | None:
+    return None if value is None else float(value)
 
 
 def _row(name, value, unit, baseline=None) -> dict:
@@ -193,20 +230,37 @@ def bench_placement_top_k() -> list[dict]:
 
 
 def _scale_rows(n: int) -> list[dict]:
+    inputs = {
+        "n_objects": n,
+        "n_areas": max(2, round(13 * n / 51)),
+        "seed": n,
+        "max_candidates_per_pair": 300,
+        "top_k": 10,
+        "exact_time_limit_s": SCALE_EXACT_LIMIT_S,
+    }
     problem = MakeSyntheticProblem(
-        n_objects=n, n_areas=max(2, round(13 * n / 51)), seed=n, max_candidates_per_pair=300
+        n_objects=n,
+        n_areas=inputs["n_areas"],
+        seed=inputs["seed"],
+        max_candidates_per_pair=inputs["max_candidates_per_pair"],
     )
     with _one_core():
-        lp = _lp_method(problem)
-        exact = _exact(problem, time_limit_s=SCALE_EXACT_LIMIT_S)
+        lp = _lp_method(problem, top_k=inputs["top_k"])
+        whole = _whole_clp(problem, top_k=inputs["top_k"])
+        exact = _exact(problem, top_k=inputs["top_k"], time_limit_s=SCALE_EXACT_LIMIT_S)
     tag = f"[n={n}]"
     build_lp = lp["build_s"] + lp["lp_s"]
-    return [
+    lp_method = build_lp + lp["round_s"]
+    rows = [
         _row(f"placement_scale_variables{tag}", float(lp["variables"]), "count"),
         _row(f"placement_scale_constraints{tag}", float(lp["constraints"]), "count"),
+        _row(f"placement_scale_build{tag}", lp["build_s"], "s"),
+        _row(f"placement_scale_lp_solve{tag}", lp["lp_s"], "s", whole["lp_s"]),
         _row(f"placement_scale_lp_build_solve{tag}", build_lp, "s", 2.0),
         _row(f"placement_scale_rounding{tag}", lp["round_s"], "s", build_lp),
-        _row(f"placement_scale_exact_highs{tag}", exact["solve_s"], "s", build_lp + lp["round_s"]),
+        _row(f"placement_scale_polish{tag}", lp["polish_s"], "s", lp["round_s"]),
+        _row(f"placement_scale_lp_method{tag}", lp_method, "s", 5.0),
+        _row(f"placement_scale_exact_highs{tag}", exact["solve_s"], "s", lp_method),
         _row(f"placement_scale_exact_optimal{tag}", float(exact["status"] == "optimal"), "bool"),
         _row(
             f"placement_scale_gap{tag}", _gap_percent(exact["objective"], lp["polished"]), "%", 1.0
@@ -224,7 +278,17 @@ def _scale_rows(n: int) -> list[dict]:
             "%",
             1.0,
         ),
+        _row(f"placement_scale_lp_bound{tag}", lp["lp_bound"], "log-potential", whole["lp_bound"]),
+        _row(
+            f"placement_scale_lp_objective{tag}",
+            _number(lp["polished"]),
+            "log-potential",
+            _number(exact["objective"]),
+        ),
+        _row(f"placement_scale_exact_objective{tag}", _number(exact["objective"]), "log-potential"),
+        _row(f"placement_scale_exact_bound{tag}", _number(exact["bound"]), "log-potential"),
     ]
+    return [row | {"inputs": inputs} for row in rows]
 
 
 def _scale_benchmark(n: int):

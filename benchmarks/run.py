@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import pkgutil
 import sys
 from pathlib import Path
@@ -21,6 +22,17 @@ def _modules():
     for info in sorted(pkgutil.iter_modules([str(here)]), key=lambda m: m.name):
         if info.name.startswith("bench_"):
             yield importlib.import_module(f"benchmarks.{info.name}")
+
+
+def _Finite(value):
+    """`value` with every NaN or infinite float (not JSON) made None (null), in dicts and lists."""
+    if isinstance(value, dict):
+        return {k: _Finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_Finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,10 +47,11 @@ def main(argv: list[str] | None = None) -> int:
             if args.only and args.only not in bench.__name__:
                 continue
             for row in bench():
+                row = _Finite(row)
                 baseline = row.get("baseline")
                 row["ratio"] = row["value"] / baseline if baseline and row["value"] else None
                 row["run"] = run
-                print(json.dumps(row), flush=True)
+                print(json.dumps(row, allow_nan=False), flush=True)
     return 0
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from optimization.integer_keys import DenseIds
 from optimization.placement_problem import AREA_QUANTUM_M2, PlacementProblem
 
 
@@ -67,7 +68,7 @@ def _best_per_group(groups: np.ndarray, weight: np.ndarray, k: int | None) -> np
     scale; weights closer than ~1e-11 of their range count as ties, broken deterministically."""
     if len(groups) == 0:
         return np.zeros(0, dtype=np.int64)
-    _, dense = np.unique(groups, return_inverse=True)
+    dense = DenseIds(groups)
     span = float(weight.max() - weight.min())
     reversed_weight = (weight.max() - weight) / span if span > 0 else np.zeros(len(weight))
     order = np.argsort(dense.reshape(-1) + 0.999 * reversed_weight)

@@ -23,6 +23,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from optimization.integer_keys import DenseIds
+
 
 def _frames(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.cos(yaw), np.sin(yaw)
@@ -121,8 +123,10 @@ def _inside(points, centre, half, yaw, tolerance_m) -> np.ndarray:
 
 
 def _grid_membership(p_xy, half, yaw, spacing_m, tolerance_m):
-    """(candidate, ix, iy) of grid points (ix, iy) * spacing_m strictly inside each footprint."""
-    c, s = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+    """(candidate, ix, iy) of grid points (ix, iy) * spacing_m strictly inside each footprint (the
+    test of `_inside`, with each candidate's cos and sin taken once)."""
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    c, s = np.abs(cos), np.abs(sin)
     ex = half[:, 0] * c + half[:, 1] * s  # axis-aligned half extents of each footprint
     ey = half[:, 0] * s + half[:, 1] * c
     ix0 = np.ceil((p_xy[:, 0] - ex) / spacing_m).astype(np.int64)
@@ -132,26 +136,37 @@ def _grid_membership(p_xy, half, yaw, spacing_m, tolerance_m):
     count = nx * ny
     cand = np.repeat(np.arange(len(p_xy)), count)
     local = np.arange(len(cand)) - np.repeat(np.cumsum(count) - count, count)
-    ix = ix0[cand] + local // ny[cand]
-    iy = iy0[cand] + local % ny[cand]
-    points = np.stack([ix, iy], axis=1) * spacing_m
-    inside = _inside(points, p_xy[cand], half[cand], yaw[cand], tolerance_m)
+    step_x, step_y = np.divmod(local, ny[cand])
+    ix = ix0[cand] + step_x
+    iy = iy0[cand] + step_y
+    dx = ix * spacing_m - p_xy[cand, 0]
+    dy = iy * spacing_m - p_xy[cand, 1]
+    c, s = cos[cand], sin[cand]
+    inside = np.abs(dx * c + dy * s) < half[cand, 0] - tolerance_m
+    inside &= np.abs(-dx * s + dy * c) < half[cand, 1] - tolerance_m
     return cand[inside], ix[inside], iy[inside]
 
 
 def _centre_membership(area, p_xy, half, yaw, tolerance_m):
-    """(candidate, centre id) for every distinct candidate centre strictly inside a footprint."""
+    """(candidate, centre id) for every distinct candidate centre strictly inside a footprint.
+    Centre ids run over the areas in turn, each area's distinct centres in lexicographic order."""
     radius = np.hypot(half[:, 0], half[:, 1])
     cand_all, centre_all = [], []
     n_centres = 0
     for r in np.unique(area):
         rows = np.flatnonzero(area == r)
-        centres = np.unique(p_xy[rows], axis=0)
-        tree = cKDTree(centres)
-        near = tree.query_ball_point(p_xy[rows], radius[rows])
-        counts = np.array([len(n) for n in near])
-        cand = np.repeat(rows, counts)
-        centre = np.concatenate([np.asarray(n, dtype=np.int64) for n in near])
+        points = p_xy[rows]
+        order = np.lexsort((points[:, 1], points[:, 0]))
+        ordered = points[order]
+        centres = ordered[np.r_[True, np.any(ordered[1:] != ordered[:-1], axis=1)]]
+        # Every (candidate, centre) closer than the area's largest footprint radius (a centre
+        # strictly inside a footprint is closer than its radius), then the exact test.
+        reach = float(radius[rows].max()) * (1.0 + 1e-9) + 1e-12
+        near = cKDTree(points).sparse_distance_matrix(
+            cKDTree(centres), reach, output_type="ndarray"
+        )
+        cand = rows[near["i"]]
+        centre = near["j"].astype(np.int64)
         inside = _inside(centres[centre], p_xy[cand], half[cand], yaw[cand], tolerance_m)
         cand_all.append(cand[inside])
         centre_all.append(centre[inside] + n_centres)
@@ -185,7 +200,7 @@ def LatticeCliques(
     key = (area[cand_g] * span_x + (ix - (ix.min() if len(ix) else 0))) * span_y + (
         iy - (iy.min() if len(iy) else 0)
     )
-    _, grid_id = np.unique(key, return_inverse=True)
+    grid_id = DenseIds(key)
     cand_c, centre_id = _centre_membership(area, p_xy, half, yaw, tolerance_m)
     n_grid = int(grid_id.max()) + 1 if len(grid_id) else 0
     cand = np.concatenate([cand_g, cand_c])
@@ -204,10 +219,42 @@ def LatticeCliques(
     M = M[:, np.flatnonzero(mixed)]
     if M.shape[1] == 0:
         return sp.csr_matrix((0, n))
-    # Drop repeated columns: hash each column's member list.
-    members = np.split(M.indices, M.indptr[1:-1])
-    _, unique_columns = np.unique([m.tobytes() for m in members], return_index=True)
-    return M[:, np.sort(unique_columns)].T.tocsr()
+    return M[:, _FirstDistinctColumns(M)].T.tocsr()
+
+
+def _segments(indptr: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """Positions in a CSC matrix's `indices` of the entries of `columns`, column after column."""
+    lengths = indptr[columns + 1] - indptr[columns]
+    offsets = np.repeat(indptr[columns] - (np.cumsum(lengths) - lengths), lengths)
+    return offsets + np.arange(int(lengths.sum()))
+
+
+def _FirstDistinctColumns(M: sp.csc_matrix) -> np.ndarray:
+    """Ascending indices of the columns of M (CSC, sorted indices) whose row set no earlier column
+    has: columns are grouped by (count, a random 64-bit sum over their rows) and checked entry by
+    entry against their group's first column (a hash collision only keeps a repeat)."""
+    q = M.shape[1]
+    if q == 0:
+        return np.zeros(0, dtype=np.int64)
+    indptr = M.indptr.astype(np.int64)
+    counts = np.diff(indptr)
+    code = np.random.default_rng(0).integers(0, 2**63, size=M.shape[0], dtype=np.int64)
+    sums = np.zeros(q, dtype=np.uint64)
+    filled = np.flatnonzero(counts)
+    if len(filled):
+        sums[filled] = np.add.reduceat(code[M.indices].astype(np.uint64), indptr[filled])
+    order = np.lexsort((np.arange(q), sums, counts))
+    same = (counts[order][1:] == counts[order][:-1]) & (sums[order][1:] == sums[order][:-1])
+    first = np.maximum.accumulate(np.where(np.r_[True, ~same], np.arange(q), 0))
+    repeat = np.flatnonzero(np.r_[False, same])
+    column, group_first = order[repeat], order[first[repeat]]
+    equal = M.indices[_segments(indptr, column)] == M.indices[_segments(indptr, group_first)]
+    mismatches = np.bincount(
+        np.repeat(np.arange(len(column)), counts[column]), weights=~equal, minlength=len(column)
+    )
+    keep = np.ones(q, dtype=bool)
+    keep[column[mismatches == 0]] = False
+    return np.flatnonzero(keep)
 
 
 def PairsOutsideCliques(pairs: np.ndarray, cliques: sp.csr_matrix) -> np.ndarray:

@@ -20,6 +20,10 @@ rows x variables per binding; one row is never one Python call):
   point catches (see optimization.footprint_conflicts).
 - Acyclicity needs no rows: stacked candidates against the stacking order are never made into
   variables (see optimization.candidate_pruning).
+
+The program also keeps those matrices (`row_blocks`, and `LinearData` stacked), so that solvers
+working on matrices (HiGHS, the column generation LP of optimization.column_generation, rounding
+and polish) need not read 118k variables' bindings back out of `prog`.
 """
 
 from __future__ import annotations
@@ -32,18 +36,18 @@ import scipy.sparse as sp
 from pydrake.solvers import MathematicalProgram
 
 from optimization.candidate_pruning import PruneCandidates, PrunedCandidates
+from optimization.column_generation import MAX_BINDING_ENTRIES, AddSparseRowBlocks
 from optimization.footprint_conflicts import (
     LatticeCliques,
     OverlappingPairs,
     OverlappingPairsAmong,
     PairsOutsideCliques,
 )
+from optimization.milp_translation import LinearProgramData
 from optimization.placement_problem import DirectCandidates, PlacementProblem, StackedCandidates
 from optimization.plan import PlacementInfeasibleError
 
 NON_OVERLAP_MODES = ("cliques", "cliques+pairs", "pairs")
-# Bound on rows x variables of one constraint binding (see AddSparseRows).
-MAX_BINDING_ENTRIES = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -107,11 +111,61 @@ class PlacementProgram:
     # (nt, q) 0/1: which lattice cliques each direct candidate is in (None unless "cliques").
     clique_membership: sp.csr_matrix | None = None
     build_seconds: float = 0.0
+    # The rows of every family as added to `prog`, in order: (A over `variables`, lb, ub).
+    row_blocks: list[tuple[sp.csr_matrix, np.ndarray, np.ndarray]] = field(default_factory=list)
+    _data: LinearProgramData | None = field(default=None, repr=False)
 
     @property
     def variables(self) -> np.ndarray:
         """All decision variables, in program order: t, then s, then u."""
         return np.concatenate([self.t, self.s, self.u])
+
+    def AddRows(self, name: str, A: sp.spmatrix, bound: float, equality: bool = False) -> None:
+        """Adds the constraint family `name`, A x <= bound (== bound with `equality`) over
+        `variables`, to `prog` (see AddSparseRows) and to the program's own matrices."""
+        A = sp.csr_matrix(A)
+        if A.shape[0] == 0:
+            return
+        AddSparseRows(self.prog, name, A, bound, self.variables, equality)
+        lower = np.full(A.shape[0], bound if equality else -np.inf)
+        self.row_blocks.append((A, lower, np.full(A.shape[0], float(bound))))
+        self.family_rows[name] = self.family_rows.get(name, 0) + A.shape[0]
+        self._data = None
+
+    def LinearData(self) -> LinearProgramData:
+        """The program as matrices, as TranslateLinearProgram(prog) reads them (rows in the order
+        the families were added), from the sparse matrices the families were built from rather
+        than from prog's bindings: c = -weight, the rows of `row_blocks`, bounds [0, 1], integral
+        unless relaxed. Made again only after rows are added."""
+        if self._data is None:
+            n = self.num_variables
+            blocks = self.row_blocks
+            self._data = LinearProgramData(
+                c=-self.weight,
+                c0=0.0,
+                A=sp.vstack([b[0] for b in blocks], format="csr")
+                if blocks
+                else sp.csr_matrix((0, n)),
+                row_lb=np.concatenate([b[1] for b in blocks]) if blocks else np.zeros(0),
+                row_ub=np.concatenate([b[2] for b in blocks]) if blocks else np.zeros(0),
+                var_lb=np.zeros(n),
+                var_ub=np.ones(n),
+                integrality=np.full(n, 0 if self.options.relaxed else 1, dtype=np.int64),
+                variables=self.variables,
+            )
+        return self._data
+
+    def TopCandidates(self, m: int) -> np.ndarray:
+        """(num_variables,) bool: each object's m candidates (t and s) of highest weight, and
+        every unplaced slack u_i."""
+        owner = np.concatenate([self.direct.object_index, self.stacked.object_index])
+        order = np.lexsort((-self.weight[: len(owner)], owner))
+        first = np.r_[True, owner[order][1:] != owner[order][:-1]]
+        start = np.maximum.accumulate(np.where(first, np.arange(len(order)), 0))
+        keep = np.zeros(self.num_variables, dtype=bool)
+        keep[order[(np.arange(len(order)) - start) < m]] = True
+        keep[len(owner) :] = True
+        return keep
 
     @property
     def num_variables(self) -> int:
@@ -156,36 +210,8 @@ class PlacementProgram:
         if len(pairs) == 0:
             return 0
         self.pair_keys.update(keys.tolist())
-        AddSparseRows(
-            self.prog,
-            "non_overlap_pairs",
-            _pair_rows(pairs, self.num_variables),
-            1.0,
-            self.variables,
-        )
-        self.family_rows["non_overlap_pairs"] = self.family_rows.get("non_overlap_pairs", 0) + len(
-            pairs
-        )
+        self.AddRows("non_overlap_pairs", _pair_rows(pairs, self.num_variables), 1.0)
         return int(np.sum(x[pairs[:, 0]] + x[pairs[:, 1]] > 1.0 + violation_tolerance))
-
-
-def _row_blocks(A: sp.csr_matrix, max_entries: int) -> list[tuple[int, int]]:
-    """Consecutive row ranges [a, b) with (rows) x (nonzeros) <= max_entries (at least one row
-    each): a bound on rows x variables of a binding over the columns the block uses."""
-    nnz = A.indptr.astype(np.int64)
-    blocks, start, n = [], 0, A.shape[0]
-    while start < n:
-        # (end - start) * (nnz[end] - nnz[start]) grows with end: binary search the last end.
-        low, high = start + 1, n
-        while low < high:
-            mid = (low + high + 1) // 2
-            if (mid - start) * (nnz[mid] - nnz[start]) <= max_entries:
-                low = mid
-            else:
-                high = mid - 1
-        blocks.append((start, low))
-        start = low
-    return blocks
 
 
 def AddSparseRows(
@@ -197,25 +223,11 @@ def AddSparseRows(
     equality: bool = False,
     max_entries: int = MAX_BINDING_ENTRIES,
 ) -> int:
-    """Adds rows A x <= bound (== bound with `equality`) from a sparse A, described as `name`.
-
-    One binding per block of rows, each over only the variables its rows use. Drake's ClpSolver
-    reserves (rows x bound variables) coefficients per binding (clp_solver.cc,
-    AddLinearConstraints), so one binding of 16k rows over 118k variables would ask for 30 GB;
-    blocks keep that product under `max_entries`. Returns the number of bindings added."""
-    A = sp.csr_matrix(A)
-    blocks = _row_blocks(A, max_entries)
-    for start, end in blocks:
-        block = A[start:end]
-        cols = np.unique(block.indices)
-        sub = sp.csc_matrix(block[:, cols])
-        b = np.full(end - start, bound)
-        if equality:
-            binding = prog.AddLinearEqualityConstraint(sub, b, x[cols])
-        else:
-            binding = prog.AddLinearConstraint(sub, np.full(end - start, -np.inf), b, x[cols])
-        binding.evaluator().set_description(name)
-    return len(blocks)
+    """Adds rows A x <= bound (== bound with `equality`) from a sparse A, described as `name`:
+    one binding per block of rows, each over only the variables its rows use (see
+    optimization.column_generation.AddSparseRowBlocks). Returns the number of bindings added."""
+    lower = bound if equality else -np.inf
+    return len(AddSparseRowBlocks(prog, A, lower, bound, x, name, max_entries))
 
 
 def _incidence(rows, cols, shape, values=1.0) -> sp.csc_matrix:
@@ -335,31 +347,7 @@ def BuildPlacementProgram(
     weight = np.concatenate([direct.weight, stacked.weight, np.full(nu, -options.unplaced_penalty)])
     prog.AddLinearCost(-weight, 0.0, x)
 
-    # Constraint families, one sparse matrix each.
-    family_rows: dict[str, int] = {}
-
-    def add(name: str, A: sp.csc_matrix, bound: float, equality: bool = False) -> None:
-        if A.shape[0]:
-            AddSparseRows(prog, name, A, bound, x, equality)
-            family_rows[name] = A.shape[0]
-
-    n_objects = len(problem.objects)
-    add(
-        "coverage",
-        _coverage_matrix(n_objects, direct.object_index, stacked.object_index, nu > 0),
-        1.0,
-        equality=True,
-    )
-    if ns:
-        add("chain_stacking", _chain_matrix(problem, direct, stacked, n_vars), 0.0)
-    p_xy, half, yaw = problem.PlacedFootprints(pruned.direct_rows)
-    cliques = sp.csr_matrix((0, nt))
-    if nt:
-        add("one_per_location", _location_matrix(direct, n_vars), 1.0)
-        parts = (direct.area_index, direct.object_index, p_xy, half, yaw)
-        rows, cliques = _non_overlap_matrix(parts, options, n_vars)
-        add("non_overlap", rows, 1.0)
-    return PlacementProgram(
+    program = PlacementProgram(
         prog=prog,
         problem=problem,
         options=options,
@@ -370,10 +358,28 @@ def BuildPlacementProgram(
         s=s,
         u=u,
         weight=weight,
-        p_xy=p_xy,
-        half_extents=half,
-        yaw=yaw,
-        family_rows=family_rows,
-        clique_membership=sp.csr_matrix(cliques.T) if cliques.shape[0] else None,
-        build_seconds=time.perf_counter() - start,
+        p_xy=np.zeros((0, 2)),
+        half_extents=np.zeros((0, 2)),
+        yaw=np.zeros(0),
     )
+    # Constraint families, one sparse matrix each.
+    n_objects = len(problem.objects)
+    program.AddRows(
+        "coverage",
+        _coverage_matrix(n_objects, direct.object_index, stacked.object_index, nu > 0),
+        1.0,
+        equality=True,
+    )
+    if ns:
+        program.AddRows("chain_stacking", _chain_matrix(problem, direct, stacked, n_vars), 0.0)
+    p_xy, half, yaw = problem.PlacedFootprints(pruned.direct_rows)
+    program.p_xy, program.half_extents, program.yaw = p_xy, half, yaw
+    if nt:
+        program.AddRows("one_per_location", _location_matrix(direct, n_vars), 1.0)
+        parts = (direct.area_index, direct.object_index, p_xy, half, yaw)
+        rows, cliques = _non_overlap_matrix(parts, options, n_vars)
+        program.AddRows("non_overlap", rows, 1.0)
+        if cliques.shape[0]:
+            program.clique_membership = sp.csr_matrix(cliques.T)
+    program.build_seconds = time.perf_counter() - start
+    return program

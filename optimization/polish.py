@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from optimization.footprint_conflicts import OverlappingPairsAmong
-from optimization.milp_translation import SolveMilp, TranslateLinearProgram
+from optimization.milp_translation import SolveMilp
 from optimization.placement_program import PlacementProgram
 
 
@@ -26,15 +26,10 @@ def RestrictedCandidates(
 ) -> np.ndarray:
     """(n_vars,) bool: the LP's support, the rounded plan, and each object's top_m by weight
     (and every unplaced slack u_i)."""
-    keep = np.asarray(x_lp) > 1e-6
+    keep = program.TopCandidates(top_m)
+    keep |= np.asarray(x_lp) > 1e-6
     if x_round is not None:
         keep |= np.asarray(x_round) > 0.5
-    owner = np.concatenate([program.direct.object_index, program.stacked.object_index])
-    order = np.lexsort((-program.weight[: len(owner)], owner))
-    first = np.r_[True, owner[order][1:] != owner[order][:-1]]
-    start = np.maximum.accumulate(np.where(first, np.arange(len(order)), 0))
-    keep[order[(np.arange(len(order)) - start) < top_m]] = True
-    keep[len(owner) :] = True
     return keep
 
 
@@ -45,9 +40,11 @@ def PolishPlan(
     top_m: int = 10,
     time_limit_s: float | None = 30.0,
 ) -> np.ndarray | None:
-    """The best 0/1 solution over `RestrictedCandidates` (None if HiGHS finds none in time)."""
+    """The best 0/1 solution over `RestrictedCandidates` (None if HiGHS finds none in time).
+
+    HiGHS gets only the kept columns (the others are 0) and the rows they touch."""
     keep = RestrictedCandidates(program, x_lp, x_round, top_m)
-    data = TranslateLinearProgram(program.prog)
+    data = program.LinearData()
     nt = len(program.t)
     pairs = OverlappingPairsAmong(
         np.flatnonzero(keep[:nt]),
@@ -59,22 +56,32 @@ def PolishPlan(
         program.options.overlap_tolerance_m,
     )
     n = data.A.shape[1]
-    rows = sp.csr_matrix(
+    pair_rows = sp.csr_matrix(
         (np.ones(2 * len(pairs)), (np.repeat(np.arange(len(pairs)), 2), pairs.reshape(-1))),
         shape=(len(pairs), n),
     )
-    data = dataclasses.replace(
+    cols = np.flatnonzero(keep)
+    A = sp.vstack([data.A, pair_rows], format="csc")[:, cols].tocsr()
+    row_lb = np.concatenate([data.row_lb, np.full(len(pairs), -np.inf)])
+    row_ub = np.concatenate([data.row_ub, np.ones(len(pairs))])
+    # Rows with no kept column hold at 0 whenever they hold at all (the rounded plan is in there).
+    rows = np.flatnonzero((np.diff(A.indptr) > 0) | (row_lb > 0.0) | (row_ub < 0.0))
+    restricted = dataclasses.replace(
         data,
-        A=sp.vstack([data.A, rows], format="csr"),
-        row_lb=np.concatenate([data.row_lb, np.full(len(pairs), -np.inf)]),
-        row_ub=np.concatenate([data.row_ub, np.ones(len(pairs))]),
-        integrality=np.ones(n, dtype=np.int64),
-        var_ub=np.where(keep, data.var_ub, 0.0),
+        c=data.c[cols],
+        A=A[rows],
+        row_lb=row_lb[rows],
+        row_ub=row_ub[rows],
+        integrality=np.ones(len(cols), dtype=np.int64),
+        var_lb=data.var_lb[cols],
+        var_ub=data.var_ub[cols],
+        variables=data.variables[cols],
     )
-    result = SolveMilp(data, time_limit_s=time_limit_s)
+    result = SolveMilp(restricted, time_limit_s=time_limit_s)
     if result.x is None:
         return None
-    x = np.rint(result.x)
+    x = np.zeros(n)
+    x[cols] = np.rint(result.x)
     if x_round is not None and program.Objective(x) < program.Objective(x_round):
         return np.asarray(x_round, dtype=np.float64)
     return x

@@ -17,6 +17,10 @@ solution) and is a feasible 0/1 point. `separate(x)` is an optional callback for
 (it adds the rows x violates to the program and returns how many); it is called on every LP
 solution and on every accepted set, so the result also satisfies the lazy rows. (It may add rows
 x does not violate yet; it returns only the number x violates.)
+
+The LP re-solves are Clp solves by column generation (optimization.column_generation: the same
+optimum as Clp on the whole program, over a working set of columns that grows from `columns` and
+is kept from one re-solve to the next).
 """
 
 from __future__ import annotations
@@ -26,12 +30,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.solvers import ClpSolver, MathematicalProgram
-from pydrake.symbolic import Variable
+from pydrake.solvers import MathematicalProgram
 
+from optimization.column_generation import ColumnGenerationLp
 from optimization.milp_translation import LinearProgramData, TranslateLinearProgram
 
 Separator = Callable[[np.ndarray], int]
+DataSource = Callable[[], LinearProgramData]
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,35 +53,36 @@ class RoundingResult:
 
 
 class _Diver:
-    """The LP re-solves of one rounding run: bounds over all variables on the program itself."""
+    """The LP re-solves of one rounding run: the program's matrices with bounds over all
+    variables, solved with Clp by column generation (optimization.column_generation)."""
 
-    def __init__(self, prog: MathematicalProgram, separate: Separator | None) -> None:
-        binary = [
-            v.get_name()
-            for v in prog.decision_variables()
-            if v.get_type() != Variable.Type.CONTINUOUS
-        ]
-        if binary:
-            raise ValueError(
-                f"RoundLpSolution needs the relaxed (continuous) program; {binary[:3]} are not"
-            )
+    def __init__(
+        self,
+        prog: MathematicalProgram,
+        separate: Separator | None,
+        data: DataSource | None,
+        columns: np.ndarray | None,
+    ) -> None:
         self.prog = prog
         self.separate = separate
-        self.solver = ClpSolver()
-        n = prog.num_vars()
-        self.binding = prog.AddBoundingBoxConstraint(
-            np.zeros(n), np.ones(n), prog.decision_variables()
-        )
-        self.lp_solves = 0
+        self._source = data
         self._data: LinearProgramData | None = None
         self._translated_constraints = -1
-
-    def Close(self) -> None:
-        self.prog.RemoveConstraint(self.binding)
+        integral = self.data.integrality != 0
+        if np.any(integral):
+            names = [v.get_name() for v in self.data.variables[integral][:3]]
+            raise ValueError(
+                f"RoundLpSolution needs the relaxed (continuous) program; {names} are not"
+            )
+        self.lp = ColumnGenerationLp(columns)
+        self.lp_solves = 0
 
     @property
     def data(self) -> LinearProgramData:
-        """The program's matrices, translated again whenever `separate` added rows."""
+        """The program's matrices: from the `data` callable if given, else translated from prog
+        (again whenever `separate` added rows)."""
+        if self._source is not None:
+            return self._source()
         count = len(self.prog.GetAllConstraints())
         if self._data is None or count != self._translated_constraints:
             self._data = TranslateLinearProgram(self.prog)
@@ -84,17 +90,17 @@ class _Diver:
         return self._data
 
     def Solve(self, lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:
-        """LP with these variable bounds, re-solved until `separate` finds no violated row; None
-        if infeasible."""
-        self.binding.evaluator().set_bounds(lb, ub)
-        while True:
-            self.lp_solves += 1
-            result = self.solver.Solve(self.prog)
-            if not result.is_success():
-                return None
-            x = np.clip(result.GetSolution(self.prog.decision_variables()), 0.0, 1.0)
-            if self.separate is None or self.separate(x) == 0:
-                return x
+        """LP with these variable bounds (intersected with the program's), with `separate`'s
+        rows; None if infeasible."""
+        self.lp_solves += 1
+        data = self.data
+        result = self.lp.Solve(
+            lambda: self.data,
+            np.maximum(data.var_lb, lb),
+            np.minimum(data.var_ub, ub),
+            separate=self.separate,
+        )
+        return None if not result.success else np.clip(result.x, 0.0, 1.0)
 
 
 def _greedy(data: LinearProgramData, fixed: np.ndarray, candidates: np.ndarray) -> list[int]:
@@ -120,22 +126,22 @@ def RoundLpSolution(
     max_rounds: int = 200,
     integrality_tolerance: float = 1e-6,
     max_fixed_per_round: int | None = None,
+    data: DataSource | None = None,
+    columns: np.ndarray | None = None,
 ) -> RoundingResult:
     """Rounds the LP solution `x_lp` of the relaxed program `prog` (see the module docstring).
-    `prog` is restored on return (apart from rows `separate` added, which stay valid)."""
+    `prog` is not changed (apart from rows `separate` adds, which stay valid).
+
+    `data`: a callable returning prog's matrices (as TranslateLinearProgram(prog) would, rows
+    `separate` added included), for programs that keep them; None translates prog. `columns`: the
+    variables the LP re-solves start their column generation from (e.g. the relaxation's working
+    set; None: x_lp's support)."""
     start = time.perf_counter()
-    diver = _Diver(prog, separate)
-    try:
-        return _round(
-            diver,
-            np.asarray(x_lp, dtype=np.float64),
-            max_rounds,
-            integrality_tolerance,
-            max_fixed_per_round,
-            start,
-        )
-    finally:
-        diver.Close()
+    x_lp = np.asarray(x_lp, dtype=np.float64)
+    if columns is None:
+        columns = np.flatnonzero(x_lp > integrality_tolerance)
+    diver = _Diver(prog, separate, data, columns)
+    return _round(diver, x_lp, max_rounds, integrality_tolerance, max_fixed_per_round, start)
 
 
 def _round(

@@ -20,7 +20,8 @@ import numpy as np
 from pydrake.solvers import ClpSolver, MixedIntegerBranchAndBound, SolutionResult
 
 from optimization.candidate_pruning import PruneCandidates
-from optimization.milp_translation import MilpResult, SolveMilp, TranslateLinearProgram
+from optimization.column_generation import ColumnGenerationLp
+from optimization.milp_translation import MilpResult, SolveMilp
 from optimization.placement_problem import PlacementProblem
 from optimization.placement_program import BuildPlacementProgram, PlacementProgram, ProgramOptions
 from optimization.plan import PlacedObject, PlacementInfeasibleError, Plan
@@ -31,14 +32,21 @@ SOLVERS = ("lp", "exact", "bnb")
 INTEGRALITY_TOLERANCE = 1e-6
 
 
+# Candidates per object in the LP's first working set (see SolveRelaxationClp).
+INITIAL_COLUMNS_PER_OBJECT = 5
+
+
 @dataclass(frozen=True, eq=False)
 class RelaxationSolution:
     """The LP relaxation's optimum (after separation)."""
 
     x: np.ndarray | None  # None if infeasible
     objective: float | None  # maximised objective
-    solves: int
+    solves: int  # Clp solves (restricted LPs of the column generation)
     seconds: float
+    separations: int = 0  # separation rounds that found violated pair rows
+    # The column generation's working set at the end (variable indices), to start rounding from.
+    columns: np.ndarray | None = None
 
     @property
     def integral(self) -> bool:
@@ -48,19 +56,24 @@ class RelaxationSolution:
 
 
 def SolveRelaxationClp(program: PlacementProgram) -> RelaxationSolution:
-    """Solves the relaxed program with Drake's ClpSolver, re-solving after separation."""
+    """Solves the relaxed program with Clp (Drake's ClpSolver) by column generation
+    (optimization.column_generation: the optimum of one Clp solve of the whole program),
+    separating pair rows on the way. The first working set is each object's
+    INITIAL_COLUMNS_PER_OBJECT best candidates."""
     if not program.options.relaxed:
         raise ValueError("SolveRelaxationClp needs a program built with relaxed=True")
-    start, solves, solver = time.perf_counter(), 0, ClpSolver()
-    variables = program.variables
-    while True:
-        solves += 1
-        result = solver.Solve(program.prog)
-        if result.get_solution_result() != SolutionResult.kSolutionFound:
-            return RelaxationSolution(None, None, solves, time.perf_counter() - start)
-        x = np.clip(result.GetSolution(variables), 0.0, 1.0)
-        if program.SeparateOverlaps(x) == 0:
-            return RelaxationSolution(x, program.Objective(x), solves, time.perf_counter() - start)
+    start = time.perf_counter()
+    lp = ColumnGenerationLp(np.flatnonzero(program.TopCandidates(INITIAL_COLUMNS_PER_OBJECT)))
+    solution = lp.Solve(program.LinearData, separate=program.SeparateOverlaps)
+    x = None if solution.x is None else np.clip(solution.x, 0.0, 1.0)
+    return RelaxationSolution(
+        x,
+        None if x is None else program.Objective(x),
+        solution.clp_solves,
+        time.perf_counter() - start,
+        solution.separations,
+        lp.columns,
+    )
 
 
 def SolveHighs(
@@ -76,9 +89,7 @@ def SolveHighs(
         remaining = None
         if time_limit_s is not None:
             remaining = max(time_limit_s - (time.perf_counter() - start), 1e-3)
-        result = SolveMilp(
-            TranslateLinearProgram(program.prog), relax=relax, time_limit_s=remaining
-        )
+        result = SolveMilp(program.LinearData(), relax=relax, time_limit_s=remaining)
         if result.x is None or program.SeparateOverlaps(result.x) == 0:
             return result, solves
         if time_limit_s is not None and time.perf_counter() - start >= time_limit_s:
@@ -189,10 +200,19 @@ def _solve_lp(problem: PlacementProblem, options: ProgramOptions, settings: dict
     lp = SolveRelaxationClp(program)
     if lp.x is None:
         raise _infeasible(problem, options)
-    notes = [f"LP solves (with separation): {lp.solves}, {lp.seconds:.3f} s"]
+    notes = [
+        f"LP: {lp.solves} Clp solves of restricted LPs (column generation), "
+        f"{lp.separations} separation rounds, {lp.seconds:.3f} s"
+    ]
     x, rounded_objective = (np.rint(lp.x), None) if lp.integral else (None, None)
     if not lp.integral:
-        rounded = RoundLpSolution(program.prog, lp.x, separate=program.SeparateOverlaps)
+        rounded = RoundLpSolution(
+            program.prog,
+            lp.x,
+            separate=program.SeparateOverlaps,
+            data=program.LinearData,
+            columns=lp.columns,
+        )
         notes.append(
             f"rounding: {rounded.rounds} rounds, {rounded.lp_solves} LP solves, "
             f"{rounded.seconds:.3f} s" + ("" if rounded.success else f"; failed: {rounded.message}")

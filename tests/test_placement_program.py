@@ -33,7 +33,9 @@ from optimization import (
     SolveSinglePile,
     StackedCandidate,
 )
-from optimization.solve_placement import SolveRelaxationClp
+from optimization.column_generation import MAX_BINDING_ENTRIES
+from optimization.milp_translation import TranslateLinearProgram
+from optimization.solve_placement import SolveHighs, SolveRelaxationClp
 
 HALF_EXTENTS = st.sampled_from([0.03, 0.05, 0.08])
 YAWS = st.sampled_from([0.0, math.pi / 4, math.pi / 2])
@@ -413,6 +415,70 @@ def test_each_constraint_family_is_one_sparse_binding():
     relaxed = BuildPlacementProgram(problem, ProgramOptions(top_k=5, relaxed=True))
     assert GetProgramType(relaxed.prog) == ProgramType.kLP
     assert relaxed.num_variables == program.num_variables
+
+
+def _row_set(data) -> list:
+    A = data.A.tocsr()
+    A.sort_indices()
+    return sorted(
+        (
+            tuple(A.indices[A.indptr[i] : A.indptr[i + 1]].tolist()),
+            tuple(A.data[A.indptr[i] : A.indptr[i + 1]].tolist()),
+            float(data.row_lb[i]),
+            float(data.row_ub[i]),
+        )
+        for i in range(A.shape[0])
+    )
+
+
+def test_the_programs_matrices_are_its_bindings():
+    """LinearData (what the LP, rounding, polish and HiGHS read) is what Drake holds: the same
+    rows, costs and bounds as TranslateLinearProgram(prog), before and after separation; every
+    family's binding stays under the Clp reservation bound and lists only variables it uses."""
+    problem = MakeSyntheticProblem(12, 4, seed=5, n_configurations=6)
+    for relaxed in (False, True):
+        program = BuildPlacementProgram(problem, ProgramOptions(relaxed=relaxed))
+        data, drake = program.LinearData(), TranslateLinearProgram(program.prog)
+        assert _row_set(data) == _row_set(drake)
+        np.testing.assert_array_equal(data.c, drake.c)
+        np.testing.assert_array_equal(data.var_lb, drake.var_lb)
+        np.testing.assert_array_equal(data.var_ub, drake.var_ub)
+        np.testing.assert_array_equal(data.integrality, drake.integrality)
+        assert data.A.shape == (program.num_constraints, program.num_variables)
+        prog = program.prog
+        for binding in [*prog.linear_constraints(), *prog.linear_equality_constraints()]:
+            rows = binding.evaluator().num_constraints()
+            assert rows * len(binding.variables()) <= MAX_BINDING_ENTRIES
+            assert np.all(np.diff(binding.evaluator().get_sparse_A().tocsc().indptr) > 0)
+    lp = SolveRelaxationClp(program)  # the relaxed one: separation adds pair rows
+    assert program.family_rows.get("non_overlap_pairs", 0) > 0
+    assert _row_set(program.LinearData()) == _row_set(TranslateLinearProgram(program.prog))
+    assert lp.x is not None
+
+
+def test_column_generation_lp_is_the_whole_relaxations_optimum():
+    """SolveRelaxationClp (Clp over a working set of columns, pair rows separated on the way)
+    reaches the optimum of Clp on the whole relaxed program, and of HiGHS on the relaxation with
+    every overlapping pair written up front."""
+    problem = MakeSyntheticProblem(25, 6, seed=11, max_candidates_per_pair=300)
+    program = BuildPlacementProgram(problem, ProgramOptions(relaxed=True))
+    lp = SolveRelaxationClp(program)
+    assert lp.columns is not None and len(lp.columns) < program.num_variables
+    whole = ClpSolver().Solve(program.prog)  # with the pair rows the separation added
+    assert lp.objective == pytest.approx(-whole.get_optimal_cost(), abs=1e-6)
+    everything = BuildPlacementProgram(problem, ProgramOptions(non_overlap="cliques+pairs"))
+    highs, _ = SolveHighs(everything, relax=True)
+    assert lp.objective == pytest.approx(-highs.objective, abs=1e-6)
+
+
+def test_lp_method_is_within_one_percent_of_the_exact_optimum():
+    problem = MakeSyntheticProblem(25, 6, seed=11, max_candidates_per_pair=300)
+    exact = SolvePlacement(problem, solver="exact")
+    lp = SolvePlacement(problem, solver="lp")
+    assert CheckPlan(problem, lp) == []
+    assert lp.objective <= exact.objective + 1e-7
+    assert exact.objective - lp.objective <= 0.01 * abs(exact.objective)
+    assert lp.lp_bound >= exact.objective - 1e-6
 
 
 def test_plans_are_deterministic():

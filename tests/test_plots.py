@@ -167,6 +167,19 @@ def test_scale_series_from_bench_lines(tmp_path):
             _BenchLine("gap", n, None if n == 100 else 0.1),
             _BenchLine("gap_to_bound", n, 0.2),
         ]
+    run = {"command": "run.py --only scale_n", "commit": "abc"}
+    lines.append(
+        json.dumps(
+            {
+                "name": "placement_scale_lp_solve[n=10]",
+                "value": 0.02,
+                "baseline": 0.3,
+                "inputs": {"n_objects": 10, "seed": 10},
+                "run": run,
+            }
+        )
+    )
+    lines.append(_BenchLine("build", 10, 0.01))
     path = tmp_path / "bench.jsonl"
     path.write_text("\n".join(lines) + "\n")
     series = ReadScaleSeries(path)
@@ -174,6 +187,11 @@ def test_scale_series_from_bench_lines(tmp_path):
     assert series.measures["exact_highs"].tolist() == [0.5, 15.0, 400.0]
     assert np.isnan(series.measures["gap"][2]) and np.isnan(series.measures["variables"]).all()
     assert series.as_json()["gap"] == [0.1, 0.1, None]
+    assert series.measures["lp_solve_whole_clp"][0] == 0.3  # the row's baseline
+    # No lp_method row: build + solve + rounding.
+    np.testing.assert_allclose(series.LpMethodSeconds(), [0.075, 1.5, 7.5])
+    assert series.as_json()["inputs"] == [{"n_objects": 10, "seed": 10}, None, None]
+    assert series.runs == [run]
     _AssertDrawnPng(SaveScalePlot(series, tmp_path / "scale.png"))
     other = tmp_path / "other.jsonl"
     other.write_text(lines[0] + "\n")

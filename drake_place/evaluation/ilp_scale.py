@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -20,14 +20,25 @@ _ROW = re.compile(r"^placement_scale_(?P<measure>\w+)\[n=(?P<n>\d+)\]$")
 MEASURES = (
     "variables",
     "constraints",
+    "build",
+    "lp_solve",
     "lp_build_solve",
     "rounding",
+    "polish",
+    "lp_method",
     "exact_highs",
     "exact_optimal",
     "gap",
     "gap_unpolished",
     "gap_to_bound",
+    "lp_bound",
+    "lp_objective",
+    "exact_objective",
+    "exact_bound",
 )
+# Baselines the benchmark measured in the same run, read as measures of their own: row measure ->
+# name. The LP solve's and LP bound's baselines are Clp on the whole relaxed program.
+BASELINES = {"lp_solve": "lp_solve_whole_clp", "lp_bound": "lp_bound_whole_clp"}
 
 
 class BenchFileError(ValueError):
@@ -37,10 +48,14 @@ class BenchFileError(ValueError):
 @dataclass(frozen=True)
 class ScaleSeries:
     """One entry per object count `n` (ascending); NaN where the benchmark did not measure it.
-    Times in seconds, gaps in percent of the exact objective (or of HiGHS' bound)."""
+    Times in seconds, gaps in percent of the exact objective (or of HiGHS' bound), objectives in
+    log-potential. `inputs`: each n's problem inputs (seed, sizes, caps) as the rows gave them;
+    `runs`: the distinct run records (command line, commit) of the rows."""
 
     n: np.ndarray
-    measures: dict[str, np.ndarray]  # By `MEASURES` name.
+    measures: dict[str, np.ndarray]  # By `MEASURES` (and `BASELINES`) name.
+    inputs: dict[int, dict] = field(default_factory=dict)
+    runs: list[dict] = field(default_factory=list)
 
     def as_json(self) -> dict:
         return {
@@ -49,7 +64,16 @@ class ScaleSeries:
                 k: [None if math.isnan(v) else v for v in a.tolist()]
                 for k, a in self.measures.items()
             },
+            "inputs": [self.inputs.get(int(k)) for k in self.n],
+            "runs": self.runs,
         }
+
+    def LpMethodSeconds(self) -> np.ndarray:
+        """The LP method's time: its own row, else LP build + solve + rounding and polish."""
+        m = self.measures
+        return np.where(
+            np.isnan(m["lp_method"]), m["lp_build_solve"] + m["rounding"], m["lp_method"]
+        )
 
 
 def ReadScaleSeries(path: Path) -> ScaleSeries:
@@ -61,6 +85,8 @@ def ReadScaleSeries(path: Path) -> ScaleSeries:
     except OSError as e:
         raise BenchFileError(f"{path}: cannot read the benchmark results ({e.strerror})") from e
     values: dict[int, dict[str, float]] = {}
+    inputs: dict[int, dict] = {}
+    runs: list[dict] = []
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
@@ -70,20 +96,31 @@ def ReadScaleSeries(path: Path) -> ScaleSeries:
             raise BenchFileError(f"{path}:{number}: not a JSON line") from e
         match = _ROW.match(str(row.get("name", "")))
         if match and match["measure"] in MEASURES:
-            value = row.get("value")
-            values.setdefault(int(match["n"]), {})[match["measure"]] = (
-                math.nan if value is None else float(value)
-            )
+            n, measure = int(match["n"]), match["measure"]
+            values.setdefault(n, {})[measure] = _float(row.get("value"))
+            if measure in BASELINES:
+                values[n][BASELINES[measure]] = _float(row.get("baseline"))
+            if isinstance(row.get("inputs"), dict):
+                inputs[n] = row["inputs"]
+            if isinstance(row.get("run"), dict) and row["run"] not in runs:
+                runs.append(row["run"])
     if not values:
         raise BenchFileError(
             f"{path}: no placement_scale_* rows; make them with "
             "`python -m benchmarks.run --only scale_n > FILE`"
         )
     n = np.array(sorted(values))
+    names = (*MEASURES, *BASELINES.values())
     return ScaleSeries(
         n=n,
-        measures={m: np.array([values[k].get(m, math.nan) for k in n]) for m in MEASURES},
+        measures={m: np.array([values[k].get(m, math.nan) for k in n]) for m in names},
+        inputs=inputs,
+        runs=runs,
     )
+
+
+def _float(value) -> float:
+    return math.nan if value is None else float(value)
 
 
 def ScalePlot(series: ScaleSeries, exact_limit_s: float | None = None):
@@ -92,11 +129,21 @@ def ScalePlot(series: ScaleSeries, exact_limit_s: float | None = None):
     figure = NewFigure(10.0, 4.0)
     times, gaps = figure.subplots(1, 2)
     m, n = series.measures, series.n
-    lp = m["lp_build_solve"]
-    times.plot(n, lp, "o-", color="tab:blue", label="LP relaxation: build + Clp solve")
     times.plot(
-        n, lp + m["rounding"], "s-", color="tab:green", label="LP method: + rounding, polish"
+        n, m["lp_build_solve"], "o-", color="tab:blue", label="LP relaxation: build + Clp solve"
     )
+    times.plot(
+        n, series.LpMethodSeconds(), "s-", color="tab:green", label="LP method: + rounding, polish"
+    )
+    if not np.all(np.isnan(m["lp_solve_whole_clp"])):
+        times.plot(
+            n,
+            m["build"] + m["lp_solve_whole_clp"],
+            "x--",
+            color="0.5",
+            label="LP relaxation, Clp on the whole program (before)",
+        )
+    times.axhline(5.0, color="tab:green", linestyle=":", linewidth=0.8, label="target: 5 s")
     optimal = m["exact_optimal"] == 1.0
     times.plot(n, m["exact_highs"], "-", color="tab:red")
     times.plot(
@@ -150,6 +197,7 @@ def RenderScaleMarkdown(
         f"drake-place evaluate ilp-scale --bench-json {bench_json} --markdown FILE --plots DIR"
     )
     m = series.measures
+    lp_method = series.LpMethodSeconds()
     out = [
         "## The placement ILP at scale",
         "",
@@ -157,25 +205,36 @@ def RenderScaleMarkdown(
         "synthetic problems of `optimization.synthetic` with round(13 n / 51) areas); "
         f"regenerate with `{command}`.",
         "",
-        "| objects | variables | constraints | LP build + solve (s) | rounding + polish (s) | "
-        "exact HiGHS (s) | exact optimal | gap (%) | gap to bound (%) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| objects | variables | constraints | build (s) | LP solve (s) | LP solve, whole-program "
+        "Clp (s) | rounding + polish (s) | LP method (s) | exact HiGHS (s) | exact optimal | "
+        "gap (%) | gap to bound (%) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for i, k in enumerate(series.n):
         optimal = m["exact_optimal"][i]
         out.append(
             f"| {k} | {_fmt(m['variables'][i], '.0f')} | {_fmt(m['constraints'][i], '.0f')} | "
-            f"{_fmt(m['lp_build_solve'][i], '.3g')} | {_fmt(m['rounding'][i], '.3g')} | "
-            f"{_fmt(m['exact_highs'][i], '.3g')} | "
+            f"{_fmt(m['build'][i], '.3g')} | {_fmt(m['lp_solve'][i], '.3g')} | "
+            f"{_fmt(m['lp_solve_whole_clp'][i], '.3g')} | {_fmt(m['rounding'][i], '.3g')} | "
+            f"{_fmt(lp_method[i], '.3g')} | {_fmt(m['exact_highs'][i], '.3g')} | "
             f"{'–' if math.isnan(optimal) else ('yes' if optimal == 1.0 else 'no (time limit)')} | "
             f"{_fmt(m['gap'][i], '.2f')} | {_fmt(m['gap_to_bound'][i], '.2f')} |"
         )
     out += [
         "",
+        "LP solve: the LP relaxation with Clp (Drake's ClpSolver) by column generation over a "
+        "working set of columns, pair rows separated on the way (`optimization.column_generation`"
+        "); beside it, in the same run, Clp on the whole relaxed program once per separation round "
+        "(how it was solved before; the same LP bound). LP method: build + LP solve + rounding + "
+        "polish; the target is 5 s at n = 200.",
+        "",
         "Gap: (exact - LP method) / |exact| of the log-potential objective; against HiGHS' "
         "incumbent when it stopped at its time limit (negative: the LP method found better), "
         "and against its proven bound (an upper bound on the true gap).",
     ]
+    if series.runs:
+        records = "; ".join(f"`{r.get('command')}` at {r.get('commit')}" for r in series.runs)
+        out += ["", f"Measured by {records}."]
     if plot is not None:
         out += ["", f"![solve time and gap against the number of objects]({plot})"]
     return "\n".join(out) + "\n"
