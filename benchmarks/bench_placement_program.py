@@ -28,7 +28,9 @@ Rows and baselines:
   (baseline: one Clp solve of the whole relaxed program per separation round, as
   SolveRelaxationClp did before column generation, measured in the same run; `lp_bound` has that
   solve's bound as baseline) and `rounding` (rounding + polish); `lp_method` is their sum
-  (baseline 5 s, the issue's target at n = 200). Every scale row carries its `inputs` (problem
+  (baseline 5 s, the issue's target at n = 200) and `lp_method_cpu` the process CPU time of it
+  (baseline the wall time: below 1 when other work shared the core). Every scale row carries its
+  `inputs` (problem
   size, seed, caps); benchmarks.run adds the command line and commit.
 """
 
@@ -68,7 +70,9 @@ def _one_core():
 
 
 def _lp_method(problem, top_k: int = 10, non_overlap: str = "cliques") -> dict:
-    """Build, LP, rounding and polish, timed apart."""
+    """Build, LP, rounding and polish, timed apart (wall clock), and the process CPU time of the
+    whole (`cpu_s`: what the wall clock would be with the core to itself)."""
+    cpu_start = time.process_time()
     program = BuildPlacementProgram(
         problem, ProgramOptions(top_k=top_k, relaxed=True, non_overlap=non_overlap)
     )
@@ -95,6 +99,7 @@ def _lp_method(problem, top_k: int = 10, non_overlap: str = "cliques") -> dict:
         "lp_s": lp.seconds,
         "round_s": time.perf_counter() - start,
         "polish_s": polish_s,
+        "cpu_s": time.process_time() - cpu_start,
         "lp_bound": lp.objective,
         "lp_integral": lp.integral,
         "rounded": rounded,
@@ -260,6 +265,7 @@ def _scale_rows(n: int) -> list[dict]:
         _row(f"placement_scale_rounding{tag}", lp["round_s"], "s", build_lp),
         _row(f"placement_scale_polish{tag}", lp["polish_s"], "s", lp["round_s"]),
         _row(f"placement_scale_lp_method{tag}", lp_method, "s", 5.0),
+        _row(f"placement_scale_lp_method_cpu{tag}", lp["cpu_s"], "s", lp_method),
         _row(f"placement_scale_exact_highs{tag}", exact["solve_s"], "s", lp_method),
         _row(f"placement_scale_exact_optimal{tag}", float(exact["status"] == "optimal"), "bool"),
         _row(

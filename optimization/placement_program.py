@@ -114,6 +114,7 @@ class PlacementProgram:
     # The rows of every family as added to `prog`, in order: (A over `variables`, lb, ub).
     row_blocks: list[tuple[sp.csr_matrix, np.ndarray, np.ndarray]] = field(default_factory=list)
     _data: LinearProgramData | None = field(default=None, repr=False)
+    _rank: np.ndarray | None = field(default=None, repr=False)  # by weight within each object
 
     @property
     def variables(self) -> np.ndarray:
@@ -158,14 +159,14 @@ class PlacementProgram:
     def TopCandidates(self, m: int) -> np.ndarray:
         """(num_variables,) bool: each object's m candidates (t and s) of highest weight, and
         every unplaced slack u_i."""
-        owner = np.concatenate([self.direct.object_index, self.stacked.object_index])
-        order = np.lexsort((-self.weight[: len(owner)], owner))
-        first = np.r_[True, owner[order][1:] != owner[order][:-1]]
-        start = np.maximum.accumulate(np.where(first, np.arange(len(order)), 0))
-        keep = np.zeros(self.num_variables, dtype=bool)
-        keep[order[(np.arange(len(order)) - start) < m]] = True
-        keep[len(owner) :] = True
-        return keep
+        if self._rank is None:
+            owner = np.concatenate([self.direct.object_index, self.stacked.object_index])
+            order = np.lexsort((-self.weight[: len(owner)], owner))
+            first = np.r_[True, owner[order][1:] != owner[order][:-1]]
+            start = np.maximum.accumulate(np.where(first, np.arange(len(order)), 0))
+            self._rank = np.zeros(self.num_variables, dtype=np.int64)  # 0 for every u_i
+            self._rank[order] = np.arange(len(order)) - start
+        return self._rank < m
 
     @property
     def num_variables(self) -> int:

@@ -26,6 +26,7 @@ MEASURES = (
     "rounding",
     "polish",
     "lp_method",
+    "lp_method_cpu",
     "exact_highs",
     "exact_optimal",
     "gap",
@@ -206,9 +207,9 @@ def RenderScaleMarkdown(
         f"regenerate with `{command}`.",
         "",
         "| objects | variables | constraints | build (s) | LP solve (s) | LP solve, whole-program "
-        "Clp (s) | rounding + polish (s) | LP method (s) | exact HiGHS (s) | exact optimal | "
-        "gap (%) | gap to bound (%) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "Clp (s) | rounding + polish (s) | LP method (s) | LP method, CPU (s) | exact HiGHS (s) | "
+        "exact optimal | gap (%) | gap to bound (%) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for i, k in enumerate(series.n):
         optimal = m["exact_optimal"][i]
@@ -216,7 +217,8 @@ def RenderScaleMarkdown(
             f"| {k} | {_fmt(m['variables'][i], '.0f')} | {_fmt(m['constraints'][i], '.0f')} | "
             f"{_fmt(m['build'][i], '.3g')} | {_fmt(m['lp_solve'][i], '.3g')} | "
             f"{_fmt(m['lp_solve_whole_clp'][i], '.3g')} | {_fmt(m['rounding'][i], '.3g')} | "
-            f"{_fmt(lp_method[i], '.3g')} | {_fmt(m['exact_highs'][i], '.3g')} | "
+            f"{_fmt(lp_method[i], '.3g')} | {_fmt(m['lp_method_cpu'][i], '.3g')} | "
+            f"{_fmt(m['exact_highs'][i], '.3g')} | "
             f"{'–' if math.isnan(optimal) else ('yes' if optimal == 1.0 else 'no (time limit)')} | "
             f"{_fmt(m['gap'][i], '.2f')} | {_fmt(m['gap_to_bound'][i], '.2f')} |"
         )
@@ -226,7 +228,8 @@ def RenderScaleMarkdown(
         "working set of columns, pair rows separated on the way (`optimization.column_generation`"
         "); beside it, in the same run, Clp on the whole relaxed program once per separation round "
         "(how it was solved before; the same LP bound). LP method: build + LP solve + rounding + "
-        "polish; the target is 5 s at n = 200.",
+        "polish, wall clock; the target is 5 s at n = 200. LP method, CPU: the process CPU time of "
+        "the same, what the wall clock would be with the core to itself (the machine is shared).",
         "",
         "Gap: (exact - LP method) / |exact| of the log-potential objective; against HiGHS' "
         "incumbent when it stopped at its time limit (negative: the LP method found better), "
