@@ -8,8 +8,9 @@ Each tree is a checkout (or `git archive` export) holding `optimization/` and `b
 n, and each repeat, the two trees' `benchmarks.bench_placement_program._lp_method` run in turn
 (alternating which goes first) in fresh processes pinned to one CPU, on the scale series' problem
 (`MakeSyntheticProblem(n, round(13 n / 51), seed=n, max_candidates_per_pair=300)`; its making is
-not timed). Prints one JSON line per run: build, LP solve and rounding + polish seconds, the LP
-bound and the rounded and polished objectives; with --json, writes them all with the run record.
+not timed). Prints one JSON line per run: build, LP solve and rounding + polish seconds (wall
+clock), the whole's wall and process CPU seconds, the LP bound and the rounded and polished
+objectives; with --json, writes them all with the run record.
 """
 
 from __future__ import annotations
@@ -33,12 +34,12 @@ n = int(sys.argv[1])
 problem = MakeSyntheticProblem(
     n_objects=n, n_areas=max(2, round(13 * n / 51)), seed=n, max_candidates_per_pair=300
 )
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 r = _lp_method(problem)
-r["total_s"] = time.perf_counter() - start
+r["total_s"], r["cpu_s"] = time.perf_counter() - start, time.process_time() - cpu
 print(json.dumps({k: r[k] for k in (
-    "build_s", "lp_s", "round_s", "total_s", "lp_bound", "rounded", "polished", "variables",
-    "constraints")}))
+    "build_s", "lp_s", "round_s", "total_s", "cpu_s", "lp_bound", "rounded", "polished",
+    "variables", "constraints")}))
 """
 
 

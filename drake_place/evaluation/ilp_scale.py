@@ -255,11 +255,11 @@ def WriteScaleReport(
 ) -> WrittenOutputs:
     """The scale series of a benchmark file as JSON, Markdown and `plots_dir/ilp_scale.png`;
     each only when asked."""
-    from drake_place.json_output import WriteJson
+    from drake_place.json_output import RunRecord, WriteJson
 
     series = ReadScaleSeries(bench_json)
     if json_path is not None:
-        WriteJson(json_path, series.as_json() | {"bench_json": str(bench_json)})
+        WriteJson(json_path, series.as_json() | {"bench_json": str(bench_json), "run": RunRecord()})
     plot = None
     if plots_dir is not None:
         plot = SaveScalePlot(series, Path(plots_dir) / "ilp_scale.png")
