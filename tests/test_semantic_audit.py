@@ -25,9 +25,7 @@ def _row(obj, area, grade, perceived, exact):
         "area": area,
         "kind": area,
         "grade": grade,
-        "perceived": perceived,
-        "exact": exact,
-        "exact_scene_height": None,
+        "models": {"m": {"perceived": perceived, "exact": exact, "exact_scene_height": None}},
     }
 
 
@@ -38,7 +36,7 @@ def test_summary_counts_best_areas_and_auc_per_column():
         _row("b", "rack", 0, 0.5, 0.0),
         _row("b", "table", 2, -1.0, 2.0),
     ]
-    summary = Summarise(rows)
+    summary = Summarise(rows, "m")
     # Perceived: a's best is the rack (correct), b's the rack (graded 0).
     assert summary["perceived"]["best_area_correct"] == pytest.approx(0.5)
     assert summary["perceived"]["best_area_grade_0"] == pytest.approx(0.5)
@@ -48,7 +46,7 @@ def test_summary_counts_best_areas_and_auc_per_column():
     assert summary["exact"]["auc"] == pytest.approx(0.5)
     assert summary["exact_scene_height"]["pairs"] == 0
     assert summary["exact_scene_height"]["auc"] is None
-    page = AuditMarkdown({"model_file": "m", "seed": 0, "semantic_dataset": "d",
-                          "summary": {"s": summary}, "rows": rows})  # fmt: skip
-    assert "| s | perceived | 4 | 0.50 | 50 % | 50 % |" in page
+    page = AuditMarkdown({"model_files": {"m": "f"}, "seed": 0, "semantic_dataset": "d",
+                          "summary": {"m": {"s": summary}}, "rows": rows})  # fmt: skip
+    assert "| m | s | perceived | 4 | 0.50 | 50 % | 50 % |" in page
     assert "| s | a | couch (couch) | 1.00 | 1.00 | – |" in page

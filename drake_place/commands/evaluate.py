@@ -76,6 +76,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "the exact clouds come from the semantic dataset (--dataset, default "
         "out/datasets/semantic), the model from --model",
     )
+    audit.add_argument(
+        "--compare-model",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a second model scored on the same perceived clouds (labelled 'compare')",
+    )
     scale = parser.add_argument_group("ilp-scale")
     scale.add_argument(
         "--bench-json",
@@ -121,11 +128,12 @@ def _check_options(args: argparse.Namespace) -> None:
         "--model": args.model is not None,
         "--bench-json": args.bench_json is not None,
         "--scenes": args.scenes is not None,
+        "--compare-model": args.compare_model is not None,
     }
     allowed = {
         "features": {"--model"},
         "ilp-scale": {"--bench-json"},
-        "semantic-audit": {"--model", "--dataset", "--seed", "--scenes"},
+        "semantic-audit": {"--model", "--dataset", "--seed", "--scenes", "--compare-model"},
     }.get(args.experiment, {"--dataset", "--seed", "--from-json"})
     for option, present in given.items():
         if present and option not in allowed:
@@ -210,7 +218,10 @@ def _semantic_audit(args: argparse.Namespace):
     scenes = [s for s in (args.scenes or ",".join(TABLE7_SCENES)).split(",") if s]
     dataset = args.dataset if args.dataset is not None else Path("out/datasets/semantic")
     try:
-        result = RunSemanticAudit(scenes, args.model, dataset, seed=args.seed)
+        models = {"model": args.model}
+        if args.compare_model is not None:
+            models["compare"] = args.compare_model
+        result = RunSemanticAudit(scenes, models, dataset, seed=args.seed)
     except DatasetError as e:
         raise UserError(f"--dataset {dataset}: {e}") from e
     page = AuditMarkdown(result)

@@ -42,9 +42,12 @@ def SceneAssets(scenario) -> tuple[dict[str, str], dict[str, str]]:
     return objects, areas
 
 
-def AuditScene(scene: str, model, semantic_dataset: Path, seed: int = 0) -> list[dict]:
+def AuditScene(
+    scene: str, models: dict[str, object], semantic_dataset: Path, seed: int = 0
+) -> list[dict]:
     """One row per (object, area) pair of `scene` (a shipped name or a YAML path): its grade
-    and the three log-potentials of COLUMNS."""
+    and, per model (`models`: label -> PlacementModel), the log-potentials of COLUMNS under
+    row["models"][label]. The scene is perceived once for all models."""
     from drake_place.learning.semantic_data import LoadSemanticClouds, PairFeatures
     from drake_place.perception.perceive import PerceiveScenario
     from drake_place.perception.preprocessing import VoxelDownsample
@@ -57,61 +60,68 @@ def AuditScene(scene: str, model, semantic_dataset: Path, seed: int = 0) -> list
     scenario, source = LoadUserScenario(scene)
     object_assets, area_assets = SceneAssets(scenario)
     perception = PerceiveScenario(scenario, seed=seed, source=source, progress=False)
-    extractor = model.semantic_params.Extractor(model.vocabulary)
-    perceived, heights = {}, {}
+    clouds = {}
     for s in perception.segments:
         if s.kind == OBJECT:
-            perceived[s.name] = extractor.CloudFeatures(
-                VoxelDownsample(s.cloud, OBJECT_SCORING_VOXEL_M), s.name
-            )
+            clouds[s.name] = VoxelDownsample(s.cloud, OBJECT_SCORING_VOXEL_M)
         elif s.kind == AREA:
-            perceived[s.name] = extractor.CloudFeatures(s.cloud, s.name)
-            heights[s.name] = extractor.BaseHeight(s.cloud)
-    _, clouds = LoadSemanticClouds(semantic_dataset, seed=0, params=model.semantic_params)
-    rows = []
-    for obj, obj_asset in object_assets.items():
-        category = library.objects[obj_asset].category
-        for area, area_asset in area_assets.items():
-            kind = scenario.area_kinds[area]
-            row = {
-                "scene": scene,
-                "object": obj,
-                "category": category,
-                "area": area,
-                "kind": kind,
-                "grade": int(library.grade(category, kind)),
-                "perceived": None,
-                "exact": None,
-                "exact_scene_height": None,
-            }
+            clouds[s.name] = s.cloud
+    rows = {
+        (obj, area): {
+            "scene": scene,
+            "object": obj,
+            "category": library.objects[obj_asset].category,
+            "area": area,
+            "kind": scenario.area_kinds[area],
+            "grade": int(
+                library.grade(library.objects[obj_asset].category, scenario.area_kinds[area])
+            ),
+            "models": {},
+        }
+        for obj, obj_asset in object_assets.items()
+        for area in area_assets
+    }
+    for label, model in models.items():
+        extractor = model.semantic_params.Extractor(model.vocabulary)
+        perceived = {name: extractor.CloudFeatures(c, name) for name, c in clouds.items()}
+        heights = {a: extractor.BaseHeight(clouds[a]) for a in area_assets if a in clouds}
+        _, exact_clouds = LoadSemanticClouds(semantic_dataset, seed=0, params=model.semantic_params)
+        for (obj, area), row in rows.items():
+            values = dict.fromkeys(COLUMNS)
             if obj in perceived and area in perceived:
                 x = extractor.Combine(perceived[obj], perceived[area], heights[area])
-                row["perceived"] = float(model.SemanticLogPotential(x)[0])
+                values["perceived"] = float(model.SemanticLogPotential(x)[0])
             x = PairFeatures(
-                clouds, model.vocabulary, [obj_asset], [area_asset], model.semantic_params
+                exact_clouds,
+                model.vocabulary,
+                [object_assets[obj]],
+                [area_assets[area]],
+                model.semantic_params,
             )
-            row["exact"] = float(model.SemanticLogPotential(x)[0])
+            values["exact"] = float(model.SemanticLogPotential(x)[0])
             if area in heights:
                 x[0, -1] = heights[area]
-                row["exact_scene_height"] = float(model.SemanticLogPotential(x)[0])
-            rows.append(row)
-    return rows
+                values["exact_scene_height"] = float(model.SemanticLogPotential(x)[0])
+            row["models"][label] = values
+    return list(rows.values())
 
 
-def Summarise(rows: Sequence[dict]) -> dict[str, dict]:
-    """Per column: AUC (correct = grade >= 2), the fraction of objects whose best-scoring area
-    is correct and the fraction whose best area is graded 0, over the pairs it scored."""
+def Summarise(rows: Sequence[dict], label: str) -> dict[str, dict]:
+    """Per column of model `label`: AUC (correct = grade >= 2), the fraction of objects whose
+    best-scoring area is correct and the fraction whose best area is graded 0, over the pairs
+    it scored."""
     from sklearn.metrics import roc_auc_score
 
     out = {}
     for column in COLUMNS:
-        scored = [r for r in rows if r[column] is not None]
-        correct = np.array([r["grade"] >= 2 for r in scored])
-        values = np.array([r[column] for r in scored])
-        by_object: dict[str, list[dict]] = {}
-        for r in scored:
-            by_object.setdefault(r["object"], []).append(r)
-        best = [max(group, key=lambda r: r[column]) for group in by_object.values()]
+        scored = [(r, r["models"][label][column]) for r in rows]
+        scored = [(r, v) for r, v in scored if v is not None]
+        correct = np.array([r["grade"] >= 2 for r, _ in scored])
+        values = np.array([v for _, v in scored])
+        by_object: dict[str, list[tuple[dict, float]]] = {}
+        for r, v in scored:
+            by_object.setdefault(r["object"], []).append((r, v))
+        best = [max(group, key=lambda rv: rv[1])[0] for group in by_object.values()]
         out[column] = {
             "pairs": len(scored),
             "auc": float(roc_auc_score(correct, values)) if len(set(correct)) == 2 else None,
@@ -122,22 +132,31 @@ def Summarise(rows: Sequence[dict]) -> dict[str, dict]:
 
 
 def RunSemanticAudit(
-    scenes: Sequence[str], model_path: Path | None, semantic_dataset: Path, seed: int = 0
+    scenes: Sequence[str],
+    model_paths: dict[str, Path | None],
+    semantic_dataset: Path,
+    seed: int = 0,
 ) -> dict:
-    """The audit's JSON: rows, and a summary per scene and over all scenes."""
+    """The audit's JSON: rows, and a summary per model, per scene and over all scenes.
+    `model_paths`: label -> model file (None: the shipped default)."""
     from drake_place.json_output import RunRecord
     from drake_place.learning import DefaultModelPath
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
 
-    path = Path(model_path) if model_path is not None else DefaultModelPath()
-    model = LoadPlacementModelForUser(path)
+    paths = {k: Path(p) if p is not None else DefaultModelPath() for k, p in model_paths.items()}
+    models = {k: LoadPlacementModelForUser(p) for k, p in paths.items()}
     rows = []
     for scene in scenes:
-        rows += AuditScene(scene, model, semantic_dataset, seed)
-    summary = {scene: Summarise([r for r in rows if r["scene"] == scene]) for scene in scenes}
-    summary["all"] = Summarise(rows)
+        rows += AuditScene(scene, models, semantic_dataset, seed)
+    summary = {
+        label: {
+            **{s: Summarise([r for r in rows if r["scene"] == s], label) for s in scenes},
+            "all": Summarise(rows, label),
+        }
+        for label in models
+    }
     return {
-        "model_file": str(path),
+        "model_files": {k: str(p) for k, p in paths.items()},
         "semantic_dataset": str(semantic_dataset),
         "seed": seed,
         "scenes": list(scenes),
@@ -148,42 +167,49 @@ def RunSemanticAudit(
 
 
 def AuditMarkdown(result: dict, worst: int = 15) -> str:
-    """The audit's page: the summary table, then the highest-scoring wrong pairs."""
+    """The audit's page: the summary table per model, then each model's highest-scoring wrong
+    pairs."""
 
     def cell(value, percent=False):
         if value is None:
             return "–"
         return f"{100 * value:.0f} %" if percent else f"{value:.2f}"
 
+    models = ", ".join(f"`{k}` = `{v}`" for k, v in result["model_files"].items())
     lines = [
         "## Semantic audit: perceived clouds, exact clouds, preference grades",
         "",
-        f"Model `{result['model_file']}`, seed {result['seed']}; exact clouds from "
+        f"Models {models}; seed {result['seed']}; exact clouds from "
         f"`{result['semantic_dataset']}`.",
         "",
-        "| scene | column | pairs | AUC | best area correct | best area graded 0 |",
-        "|---|---|---|---|---|---|",
+        "| model | scene | column | pairs | AUC | best area correct | best area graded 0 |",
+        "|---|---|---|---|---|---|---|",
     ]
-    for scene, columns in result["summary"].items():
-        for column, s in columns.items():
+    for label, scenes in result["summary"].items():
+        for scene, columns in scenes.items():
+            for column, s in columns.items():
+                lines.append(
+                    f"| {label} | {scene} | {column} | {s['pairs']} | {cell(s['auc'])} | "
+                    f"{cell(s['best_area_correct'], True)} | "
+                    f"{cell(s['best_area_grade_0'], True)} |"
+                )
+    for label in result["summary"]:
+        scored = [r for r in result["rows"] if r["models"][label]["perceived"] is not None]
+        wrong = sorted(
+            (r for r in scored if r["grade"] == 0), key=lambda r: -r["models"][label]["perceived"]
+        )[:worst]
+        lines += [
+            "",
+            f"`{label}`: the {len(wrong)} highest-scoring perceived pairs graded 0 (wrong):",
+            "",
+            "| scene | object | area (kind) | perceived | exact | exact, scene height |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in wrong:
+            v = r["models"][label]
             lines.append(
-                f"| {scene} | {column} | {s['pairs']} | {cell(s['auc'])} | "
-                f"{cell(s['best_area_correct'], True)} | {cell(s['best_area_grade_0'], True)} |"
+                f"| {r['scene']} | {r['object']} | {r['area']} ({r['kind']}) | "
+                f"{cell(v['perceived'])} | {cell(v['exact'])} | "
+                f"{cell(v['exact_scene_height'])} |"
             )
-    wrong = sorted(
-        (r for r in result["rows"] if r["grade"] == 0 and r["perceived"] is not None),
-        key=lambda r: -r["perceived"],
-    )[:worst]
-    lines += [
-        "",
-        f"The {len(wrong)} highest-scoring perceived pairs graded 0 (wrong):",
-        "",
-        "| scene | object | area (kind) | perceived | exact | exact, scene height |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in wrong:
-        lines.append(
-            f"| {r['scene']} | {r['object']} | {r['area']} ({r['kind']}) | "
-            f"{cell(r['perceived'])} | {cell(r['exact'])} | {cell(r['exact_scene_height'])} |"
-        )
     return "\n".join(lines) + "\n"
