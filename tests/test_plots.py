@@ -197,6 +197,10 @@ def test_scale_series_from_bench_lines(tmp_path):
     other.write_text(lines[0] + "\n")
     with pytest.raises(BenchFileError, match="no placement_scale"):
         ReadScaleSeries(other)
+    nan = tmp_path / "nan.jsonl"
+    nan.write_text(lines[0] + "\n" + '{"name": "x", "value": NaN}\n')
+    with pytest.raises(BenchFileError, match=r"nan.jsonl:2: NaN is not JSON"):
+        ReadScaleSeries(nan)
 
 
 def test_experiment_page_embeds_its_plots_and_rerenders_from_its_json(table_rows, tmp_path):

@@ -5,7 +5,6 @@ benchmark prints (`python -m benchmarks.run --only scale_n`: rows
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -15,6 +14,7 @@ import numpy as np
 
 from drake_place.evaluation.plotting import NewFigure, RelativeLink, ReportCommand, SaveFigure
 from drake_place.evaluation.results import WrittenOutputs
+from drake_place.json_lines import JsonLinesError, ParseJsonLine
 
 _ROW = re.compile(r"^placement_scale_(?P<measure>\w+)\[n=(?P<n>\d+)\]$")
 MEASURES = (
@@ -92,9 +92,9 @@ def ReadScaleSeries(path: Path) -> ScaleSeries:
         if not line.strip():
             continue
         try:
-            row = json.loads(line)
-        except ValueError as e:
-            raise BenchFileError(f"{path}:{number}: not a JSON line") from e
+            row = ParseJsonLine(line, path, number)
+        except JsonLinesError as e:
+            raise BenchFileError(str(e)) from e
         match = _ROW.match(str(row.get("name", "")))
         if match and match["measure"] in MEASURES:
             n, measure = int(match["n"]), match["measure"]
