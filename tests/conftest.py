@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 
@@ -26,3 +28,35 @@ def polar_station():
     from station.scenario import LoadScenario
 
     return MakeStation(LoadScenario(name="starter_polar"))
+
+
+SMALL_SEMANTIC_SPEC = """
+name: semantic_small
+kind: semantic
+seed: 0
+pairs:
+- objects: [plate_1, pen_1, mug_1]
+  areas: [dish_rack_spikes_1, pen_holder_cup_1]
+"""
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory) -> Path:
+    from drake_place.labeling.dataset_build import BuildDataset
+    from drake_place.labeling.dataset_spec import LoadDatasetSpec
+
+    out = tmp_path_factory.mktemp("tiny")
+    BuildDataset(LoadDatasetSpec("tiny"), out, progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def small_semantic_dataset(tmp_path_factory) -> Path:
+    from drake_place.labeling.dataset_build import BuildDataset
+    from drake_place.labeling.dataset_spec import LoadDatasetSpec
+
+    folder = tmp_path_factory.mktemp("semantic_small")
+    spec_path = folder / "semantic_small.yaml"
+    spec_path.write_text(SMALL_SEMANTIC_SPEC)
+    BuildDataset(LoadDatasetSpec(str(spec_path)), folder / "dataset", progress=False)
+    return folder / "dataset"

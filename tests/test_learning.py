@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,15 +22,6 @@ from drake_place.learning.placement_model import (
 )
 from drake_place.learning.semantic import SemanticSvm
 
-SMALL_SEMANTIC_SPEC = """
-name: semantic_small
-kind: semantic
-seed: 0
-pairs:
-- objects: [plate_1, pen_1, mug_1]
-  areas: [dish_rack_spikes_1, pen_holder_cup_1]
-"""
-
 
 def _Data(seed: int, n: int = 300, d: int = 6, quadratic: bool = False):
     rng = np.random.default_rng(seed)
@@ -39,28 +29,6 @@ def _Data(seed: int, n: int = 300, d: int = 6, quadratic: bool = False):
     z = (X - X.mean(axis=0)) / X.std(axis=0)
     score = z[:, 0] ** 2 + z[:, 1] ** 2 - 1.5 if quadratic else z[:, 0] - 0.5 * z[:, 1]
     return X, score + 0.3 * rng.normal(size=n) > 0
-
-
-@pytest.fixture(scope="session")
-def tiny_dataset(tmp_path_factory) -> Path:
-    from drake_place.labeling.dataset_build import BuildDataset
-    from drake_place.labeling.dataset_spec import LoadDatasetSpec
-
-    out = tmp_path_factory.mktemp("tiny")
-    BuildDataset(LoadDatasetSpec("tiny"), out, progress=False)
-    return out
-
-
-@pytest.fixture(scope="session")
-def small_semantic_dataset(tmp_path_factory) -> Path:
-    from drake_place.labeling.dataset_build import BuildDataset
-    from drake_place.labeling.dataset_spec import LoadDatasetSpec
-
-    folder = tmp_path_factory.mktemp("semantic_small")
-    spec_path = folder / "semantic_small.yaml"
-    spec_path.write_text(SMALL_SEMANTIC_SPEC)
-    BuildDataset(LoadDatasetSpec(str(spec_path)), folder / "dataset", progress=False)
-    return folder / "dataset"
 
 
 # ---- SVMs against scikit-learn. ----

@@ -100,6 +100,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="when building a stability spec: override its placements_per_pair",
     )
+    parser.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="Platt-scale both models into log-probabilities on held-out decision values "
+        "(unseen pairs for stability, unseen areas for the semantic model), so that their sum "
+        "is one scale (costs 5 extra fits of each)",
+    )
     parser.add_argument("--workers", type=int, default=1, help="workers when building a spec")
     parser.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
 
@@ -137,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
         rows=args.rows,
         semantic_kernel=args.semantic_kernel,
         semantic_C=args.semantic_C,
+        calibrate=args.calibrate,
     )
     try:
         stability_dir = ResolveDataset(

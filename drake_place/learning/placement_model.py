@@ -4,7 +4,8 @@ The stability model (any of `svm` / `shared_sparsity`, with its scaler) scores a
 stability features: log psi_s = its decision value (voting over the training tasks, as for a
 new object and area). The semantic model (`SemanticSvm` with its FPFH vocabulary) scores the
 (object, base) pair's semantic features: log psi_p, bounded to the range of its values on the
-training pairs. A placement must be stable and preferred,
+training pairs. Each may be calibrated (Platt scaling, `calibration.py`) into a
+log-probability. A placement must be stable and preferred,
 so the total log-potential is their sum (Eq. 6-9). Saved to one versioned `.npz` (see
 `model_file`; no pickle). `DefaultModelPath()` is the shipped model (`drake_place/models/`).
 """
@@ -20,6 +21,7 @@ import numpy as np
 
 from drake_place.cloud import Cloud
 from drake_place.features.semantic_features import FPFH_SIZE, FpfhVocabulary
+from drake_place.learning.calibration import CalibratedLogPotential
 from drake_place.learning.model_file import ModelFileError, ReadModelFile, WriteModelFile
 from drake_place.learning.semantic import SemanticSvm
 from drake_place.learning.semantic_data import SemanticParams
@@ -57,6 +59,10 @@ class PlacementModel:
     # it, so an (object, base) pair unlike any in training gets at most the best score seen,
     # not an extrapolation of the kernel (None: unbounded, as files before issue 21).
     semantic_range: tuple[float, float] | None = None
+    # Platt scaling (a, b) of each model's decision values f (`calibration`): log psi =
+    # log sigma(a f + b), a log-probability; None: the raw decision value (the paper's sum).
+    stability_calibration: tuple[float, float] | None = None
+    semantic_calibration: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         n = self.stability.n_features_in_
@@ -73,7 +79,10 @@ class PlacementModel:
     def StabilityLogPotential(self, stability_features: np.ndarray) -> np.ndarray:
         """log psi_s (n,) of candidates' stability features (n, D) or (D,)."""
         X = np.atleast_2d(np.asarray(stability_features, dtype=np.float64))
-        return self.stability.decision_function(X)
+        values = self.stability.decision_function(X)
+        if self.stability_calibration is not None:
+            values = CalibratedLogPotential(values, self.stability_calibration)
+        return values
 
     def SemanticLogPotential(self, semantic_features: np.ndarray) -> np.ndarray:
         """log psi_p (n,) of (object, base) semantic features (n, 801) or (801,); 0 without a
@@ -84,7 +93,17 @@ class PlacementModel:
         values = self.semantic.decision_function(X)
         if self.semantic_range is not None:
             values = np.clip(values, *self.semantic_range)
+        if self.semantic_calibration is not None:
+            values = CalibratedLogPotential(values, self.semantic_calibration)
         return values
+
+    @property
+    def calibrated(self) -> bool:
+        return self.stability_calibration is not None or self.semantic_calibration is not None
+
+    def Uncalibrated(self) -> PlacementModel:
+        """This model with raw decision values as log-potentials (the paper's sum)."""
+        return dataclasses.replace(self, stability_calibration=None, semantic_calibration=None)
 
     def Score(
         self, stability_features: np.ndarray, semantic_features: np.ndarray | None
@@ -130,9 +149,9 @@ class PlacementModel:
             "semantic_params": dataclasses.asdict(self.semantic_params),
             "semantic_feature_names": list(self.semantic_feature_names),
             "metadata": self.metadata,
-            "semantic_range": None
-            if self.semantic_range is None
-            else [float(v) for v in self.semantic_range],
+            "semantic_range": _Pair(self.semantic_range),
+            "stability_calibration": _Pair(self.stability_calibration),
+            "semantic_calibration": _Pair(self.semantic_calibration),
         }
         if self.semantic is not None:
             semantic_header, semantic_arrays = self.semantic.ExportArrays("semantic/")
@@ -141,6 +160,14 @@ class PlacementModel:
             arrays |= semantic_arrays
             arrays["vocabulary/cluster_centers"] = self.vocabulary.cluster_centers_
         return WriteModelFile(path, header, arrays)
+
+
+def _Pair(values: tuple[float, float] | None) -> list[float] | None:
+    return None if values is None else [float(v) for v in values]
+
+
+def _ReadPair(values) -> tuple[float, float] | None:
+    return None if values is None else (float(values[0]), float(values[1]))
 
 
 def _Import(header: dict[str, Any], arrays: dict, prefix: str, path: Path) -> PlacementSvmBase:
@@ -172,9 +199,9 @@ def LoadPlacementModel(path: Path) -> PlacementModel:
             semantic_params=SemanticParams(**header["semantic_params"]),
             semantic_feature_names=header["semantic_feature_names"],
             metadata=header.get("metadata", {}),
-            semantic_range=None
-            if header.get("semantic_range") is None
-            else tuple(float(v) for v in header["semantic_range"]),
+            semantic_range=_ReadPair(header.get("semantic_range")),
+            stability_calibration=_ReadPair(header.get("stability_calibration")),
+            semantic_calibration=_ReadPair(header.get("semantic_calibration")),
         )
     except (KeyError, TypeError) as e:
         raise ModelFileError(f"{path}: incomplete {FORMAT} version {VERSION} ({e})") from e

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from drake_place.learning.calibration import HeldOutDecisions, PlattScaling
 from drake_place.learning.placement_model import PlacementModel
 from drake_place.learning.semantic import SemanticSvm
 from drake_place.learning.svm import MakeStabilityModel
@@ -51,6 +52,11 @@ class TrainingOptions:
     # categories, or whose area is one of these area models.
     held_out_categories: tuple[str, ...] = ()
     held_out_areas: tuple[str, ...] = ()
+    # Platt-scale both models into log-probabilities (`calibration.py`) on held-out decision
+    # values: the stability model's of unseen (object, area) pairs, the semantic model's of
+    # unseen areas, `calibration_folds` GroupKFold folds each.
+    calibrate: bool = False
+    calibration_folds: int = 5
 
 
 @dataclass
@@ -188,6 +194,9 @@ def TrainPlacementModel(
         stability_train_accuracy=float(stability.score(X, y, tasks=tasks)),
         options=dataclasses.asdict(options),
     )
+    stability_calibration = None
+    if options.calibrate:
+        stability_calibration = _CalibrateStability(options, params, X, y, tasks, stability_dir)
     metadata: dict[str, Any] = {
         "options": dataclasses.asdict(options),
         "stability_dataset": {
@@ -202,6 +211,7 @@ def TrainPlacementModel(
         stability_feature_names=list(manifest["feature_names"]),
         stability_feature_kind=manifest["spec"]["feature_kind"],
         metadata=metadata,
+        stability_calibration=stability_calibration,
     )
     if semantic_dir is None:
         steps.close()
@@ -240,7 +250,48 @@ def TrainPlacementModel(
     model.semantic = semantic
     training_scores = semantic.decision_function(data.X)
     model.semantic_range = (float(training_scores.min()), float(training_scores.max()))
+    if options.calibrate:
+        model.semantic_calibration = _CalibrateSemantic(options, data, semantic_dir)
     model.vocabulary = data.vocabulary
     model.semantic_params = data.params
     model.semantic_feature_names = list(data.feature_names)
     return model, summary
+
+
+def _CalibrateStability(options, params, X, y, tasks, stability_dir) -> tuple[float, float]:
+    """Platt scaling of the stability model on the decision values of (object, area) pairs it
+    did not see (scored by the training tasks' vote, as a scene's pairs are)."""
+
+    def fit_and_decide(train, test):
+        fold = MakeStabilityModel(
+            options.model, options.kernel, random_state=options.seed, **params
+        )
+        fold.fit(X[train], y[train], tasks=tasks[train])
+        return fold.decision_function(X[test], tasks=None)
+
+    try:
+        held_out = HeldOutDecisions(fit_and_decide, tasks, options.calibration_folds)
+        return PlattScaling(held_out, y)
+    except ValueError as e:
+        raise TrainingError(f"{stability_dir}: calibration: {e}") from e
+
+
+def _CalibrateSemantic(options, data, semantic_dir) -> tuple[float, float]:
+    """Platt scaling of the semantic model on the decision values of areas it did not see,
+    each bounded to its fold's training range (as the shipped model bounds them)."""
+
+    def fit_and_decide(train, test):
+        fold = SemanticSvm(
+            kernel=options.semantic_kernel,
+            C=options.semantic_C,
+            class_weight=options.semantic_class_weight,
+            random_state=options.seed,
+        ).fit(data.X[train], data.correct[train])
+        seen = fold.decision_function(data.X[train])
+        return np.clip(fold.decision_function(data.X[test]), seen.min(), seen.max())
+
+    try:
+        held_out = HeldOutDecisions(fit_and_decide, data.area_id, options.calibration_folds)
+        return PlattScaling(held_out, data.correct)
+    except ValueError as e:
+        raise TrainingError(f"{semantic_dir}: calibration: {e}") from e
