@@ -100,8 +100,9 @@ clean:
 
 # The shipped default placement model, drake_place/models/default_model.npz (see the README
 # there), reproduced exactly: the shared-sparsity stability SVM on the single-object dataset
-# (600 placements per pair) and the polynomial semantic SVM on the semantic dataset. Builds
-# both datasets into out/datasets/ first (resumable; about 20 min on 2 cores), unless
+# (600 placements per pair) and the polynomial semantic SVM on the semantic dataset, both
+# Platt-calibrated into log-probabilities. Builds both datasets into out/datasets/ first
+# (resumable; about 20 min on 2 cores), unless
 # SINGLE_OBJECT and SEMANTIC name built dataset folders.
 SINGLE_OBJECT ?= single_object
 SEMANTIC ?= semantic
@@ -109,5 +110,5 @@ SEMANTIC ?= semantic
 default-model: setup
 	$(VENV)/bin/drake-place train $(SINGLE_OBJECT) --placements-per-pair 600 --workers 2 \
 	  --semantic $(SEMANTIC) --model shared --kernel linear --C 1 --lambda-s 1 --lambda-b 10 \
-	  --semantic-kernel poly --semantic-C 1 --seed 0 \
+	  --semantic-kernel poly --semantic-C 1 --seed 0 --calibrate \
 	  --out drake_place/models/default_model.npz --json out/default_model.json

@@ -298,5 +298,9 @@ def test_shipped_default_model_prefers_a_plate_lying_flat_on_a_table():
     flat = np.flatnonzero(central & (X_WO[:, 2, 2] > 0.99))[0]  # Lying flat, face up.
     on_rim = np.flatnonzero(central & (np.abs(X_WO[:, 2, 2]) < 0.01))[0]  # Standing: falls.
     features = ComputeStabilityFeatures(plate_cloud, table_cloud, X_WO[[flat, on_rim]])
+    raw, _, _ = model.Uncalibrated().Score(features, None)
+    assert raw[0] > 0 > raw[1]  # The SVM's decision values: on the right sides of its margin.
+    # Calibrated, log-probabilities: the flat plate likely stable, the one on its rim not.
     stability, _, _ = model.Score(features, None)
-    assert stability[0] > 0 > stability[1]
+    assert model.calibrated and np.all(stability <= 0)
+    assert stability[0] > np.log(0.5) > stability[1]

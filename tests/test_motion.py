@@ -498,8 +498,9 @@ def RackPlacements(library, rack_xy) -> tuple[Placement, ...]:
 @pytest.mark.xfail(
     reason="the pivot of a plate lying flat is fragile: with the rack 5 cm further right the "
     "transit of the first grasp collides and the next (rim_210deg) lets the plate slip back onto "
-    "the desk; kitchen_corner's plates now start standing (rim_panel grasps)",
-    strict=False,
+    "the desk; kitchen_corner's plates now start standing (rim_panel grasps). Issue 18: a plate "
+    "lying flat needs a regrasp; strict, so that the suite fails once it passes",
+    strict=True,
 )
 def test_panda_carries_a_plate_to_the_dish_rack_without_dropping_it(library):
     """kitchen_corner (plate_2, stacked on plate_1, left out): the rim pinch holds through the
@@ -547,8 +548,9 @@ def test_panda_moves_a_plate_from_the_stand_into_the_dish_rack(library):
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="as in the kitchen corner: the plate catches on the spikes in the descent",
-    strict=False,
+    reason="as in the kitchen corner: the plate catches on the spikes in the descent (issue 18; "
+    "strict, so that the suite fails once it passes)",
+    strict=True,
 )
 def test_panda_stands_a_plate_in_the_dish_rack(library):
     from station.control.placement_outcome import ExecutePlacements

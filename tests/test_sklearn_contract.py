@@ -57,7 +57,6 @@ print(json.dumps(out))
 # direction, a from -2 to 11, so both labels occur), semantic rows mean + scale * N(0, 1)
 # (default_rng(22)); tasks 0, 3, 10, 38 (a one-label task) and two unseen ones; their decision
 # values and predictions, with and without tasks.
-FIXTURE = Path(__file__).parent / "data" / "default_model_predictions.npz"
 
 
 @pytest.fixture(scope="module")
@@ -172,38 +171,36 @@ def test_a_saved_model_keeps_its_classes(tmp_path):
     np.testing.assert_array_equal(loaded.predict(X, tasks), stability.predict(X, tasks))
 
 
-def test_the_shipped_model_predicts_as_before_the_contract_change():
-    """The shipped file stores no `classes` (it predates them): it still loads, as bool labels,
-    and scores the fixture's rows exactly as the code before the change did (the fixture was
-    computed with it)."""
+def test_a_model_file_without_classes_loads_with_bool_labels_and_the_same_scores(tmp_path):
+    """Files written before the estimators stored `classes` (the shipped model until issue 21)
+    still load, as bool labels, and score exactly as the same model with its classes."""
+    import zipfile
+
     path = DefaultModelPath()
     with np.load(path) as data:
-        header = json.loads(str(data["header"]))
-    assert "classes" not in header["stability"] and "classes" not in header["semantic"]
-    model = LoadPlacementModel(path)
-    with np.load(FIXTURE) as data:
-        expected = {name: data[name] for name in data.files}
-    for estimator in (model.stability, model.semantic):
+        arrays = {name: data[name] for name in data.files}
+    header = json.loads(str(arrays["header"]))
+    assert "classes" in header["stability"] and "classes" in header["semantic"]
+    for part in ("stability", "semantic"):
+        del header[part]["classes"]
+    old = tmp_path / "without_classes.npz"
+    arrays["header"] = np.array(json.dumps(header))
+    np.savez(old, **arrays)
+    assert zipfile.is_zipfile(old)
+    model, legacy = LoadPlacementModel(path), LoadPlacementModel(old)
+    for estimator in (legacy.stability, legacy.semantic):
         np.testing.assert_array_equal(estimator.classes_, [False, True])
-    stability, semantic = model.stability, model.semantic
-    X, tasks = expected["stability_X"], expected["tasks"]
-    np.testing.assert_allclose(
-        stability.decision_function(X), expected["stability_decision"], rtol=0, atol=1e-12
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(40, model.stability.n_features_in_))
+    tasks = np.arange(40) % 5
+    for got, want in (
+        (legacy.stability.decision_function(X), model.stability.decision_function(X)),
+        (legacy.stability.decision_function(X, tasks), model.stability.decision_function(X, tasks)),
+    ):
+        np.testing.assert_array_equal(got, want)
+    Xs = rng.normal(size=(40, model.semantic.n_features_in_))
+    np.testing.assert_array_equal(
+        legacy.semantic.decision_function(Xs), model.semantic.decision_function(Xs)
     )
-    np.testing.assert_allclose(
-        stability.decision_function(X, tasks),
-        expected["stability_decision_tasks"],
-        rtol=0,
-        atol=1e-12,
-    )
-    np.testing.assert_array_equal(stability.predict(X), expected["stability_predict"])
-    np.testing.assert_array_equal(stability.predict(X, tasks), expected["stability_predict_tasks"])
-    assert stability.predict(X).dtype == bool
-    X = expected["semantic_X"]
-    np.testing.assert_allclose(
-        semantic.decision_function(X), expected["semantic_decision"], rtol=0, atol=1e-12
-    )
-    np.testing.assert_array_equal(semantic.predict(X), expected["semantic_predict"])
-    # Both labels occur among the fixture's predictions, so the comparison means something.
-    assert len(set(expected["stability_predict"])) == len(set(expected["semantic_predict"])) == 2
-    assert isinstance(semantic, SemanticSvm)
+    assert legacy.stability.predict(X).dtype == bool
+    assert isinstance(legacy.semantic, SemanticSvm)
