@@ -98,7 +98,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
+    from drake_place.json_output import CheckWritable, RunRecord, WriteJson
 
     for flag, path in (("--json", args.json), ("--markdown", args.markdown)):
         CheckWritable(path, flag)
@@ -117,7 +117,11 @@ def run(args: argparse.Namespace) -> int:
         rows, page = _Table3(args, trials, records)
     else:
         rows, page = _Scenes(args, trials, records)
-    WriteJson(args.json, {"experiment": args.experiment, "records": str(records), "rows": rows})
+    # The records hold each trial's seed and model digest; this run's command and commit.
+    WriteJson(
+        args.json,
+        {"experiment": args.experiment, "records": str(records), "run": RunRecord(), "rows": rows},
+    )
     args.markdown.parent.mkdir(parents=True, exist_ok=True)
     args.markdown.write_text(page)
     for row in rows:
