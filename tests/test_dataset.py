@@ -218,7 +218,7 @@ def test_the_semantic_dataset_grades_every_pair(tmp_path):
 
     library = LoadLibrary()
     manifest, data = LoadDataset(_build(tmp_path, "semantic"))
-    assert len(data["grade"]) == len(library.objects) * 11
+    assert len(data["grade"]) == len(library.objects) * len(library.areas)
     for o, a, g in zip(
         data["object_id"][:50], data["area_id"][:50], data["grade"][:50], strict=True
     ):
