@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
+    from drake_place.json_output import CheckWritable, RunRecord, WriteJson
     from drake_place.placing import (
         ParsePose,
         PerceivedClouds,
@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     )
     seconds = ", ".join(f"{step} {t:.2f} s" for step, t in result["seconds"].items())
     _LOG.info("scored %d candidate placements (%s)", result["num_scored"], seconds)
-    WriteJson(args.json, result)
+    WriteJson(args.json, result | {"seed": args.seed, "run": RunRecord()})
     for p in result["placements"]:
         if p["rank"] == 1:
             t = ", ".join(f"{v:.3f}" for v in p["translation"])
