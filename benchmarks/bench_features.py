@@ -17,11 +17,11 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from drake_place.candidates.sampling import SamplePlacements
 from drake_place.cloud import Cloud
 from drake_place.features.naive_stability_features import NaiveStabilityFeatures
 from drake_place.features.semantic_features import FpfhVocabulary, SemanticFeatureExtractor
 from drake_place.features.stability_features import ComputeStabilityFeatures
-from drake_place.sampling import SamplePlacements
 
 NAIVE_CANDIDATES = 240
 

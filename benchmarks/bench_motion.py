@@ -27,7 +27,7 @@ from station.control.inverse_kinematics import (
 from station.control.placement_outcome import ExecutePlacements, ExecutionTimes
 from station.control.planning_scene import PlanningScene
 from station.control.tasks import PickAndPlaceTask
-from station.library import LoadLibrary
+from station.generators.library import LoadLibrary
 from station.scenario import LoadScenario
 
 _SCENE = """

@@ -20,13 +20,13 @@ PAIR = ("plate_1", "dish_rack_spikes_1")
 
 
 def bench_scoring_latency() -> list[dict]:
+    from drake_place.candidates.sampling import SamplePlacements
     from drake_place.features.stability_features import ComputeStabilityFeatures
     from drake_place.learning import DefaultModelPath, LoadPlacementModel
     from drake_place.perception.model_points import SampleModelSurface
-    from drake_place.sampling import SamplePlacements
     from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig
     from drake_place.scoring.scene_candidates import AreaCloud, ObjectFromModelCloud
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     if not DefaultModelPath().is_file():
         return [{"name": "scoring_latency", "value": None, "unit": "s", "note": "no model"}]

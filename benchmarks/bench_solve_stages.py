@@ -37,7 +37,7 @@ AREAS = ("table", "dish_rack_spikes_1")
 def _clouds():
     from drake_place.perception.model_points import SampleModelSurface
     from drake_place.scoring.scene_candidates import ObjectFromModelCloud
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     objects = [
@@ -66,8 +66,8 @@ def _row(name, value, unit, baseline=None, **extra) -> dict:
 
 
 def bench_solve_stage_sampling() -> list[dict]:
-    from drake_place.naive_sampling import NaivePlacements
-    from drake_place.sampling import BaseSurface, SampleLocations, SamplePlacements
+    from drake_place.candidates.naive_sampling import NaivePlacements
+    from drake_place.candidates.sampling import BaseSurface, SampleLocations, SamplePlacements
 
     objects, areas = _clouds()
 
@@ -105,7 +105,7 @@ def bench_solve_stage_sampling() -> list[dict]:
 
 
 def _poses():
-    from drake_place.sampling import SamplePlacements
+    from drake_place.candidates.sampling import SamplePlacements
 
     objects, areas = _clouds()
     return [
@@ -171,7 +171,7 @@ def bench_solve_stage_semantic() -> list[dict]:
 
 def bench_solve_stage_verification() -> list[dict]:
     from drake_place.labeling.stability_test import StabilityTester, WeldedModel
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     plate, rack = library.objects["plate_3"], library.areas["dish_rack_spikes_1"]

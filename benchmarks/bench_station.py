@@ -13,7 +13,7 @@ from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
-from drake_place.scene_view import HoldRobot
+from drake_place.visualization.scene_view import HoldRobot
 from station.builder import MakeStation
 from station.parsing import MakeParser
 from station.robots import MakeRobotAssembly

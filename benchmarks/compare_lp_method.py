@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=1, help="runs of each tree per size")
     parser.add_argument("--json", type=Path, default=None, help="write all runs to this file")
     args = parser.parse_args(argv)
-    from drake_place.json_output import RunRecord, WriteJson
+    from drake_place.io.json_output import RunRecord, WriteJson
 
     runs = []
     for n in args.sizes:

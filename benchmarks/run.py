@@ -1,6 +1,6 @@
 """Runs every benchmark and prints one JSON line per result:
 {"name": ..., "value": ..., "unit": ..., "baseline": ..., "ratio": ...} (strict JSON: a value
-that was not measured, NaN, is written as null; see drake_place.json_lines).
+that was not measured, NaN, is written as null; see drake_place.io.json_lines).
 
 Each `benchmarks/bench_*.py` module exposes BENCHMARKS, a list of functions returning such rows.
 Baselines are measured side by side in the same run wherever there is something to compare with;
@@ -27,8 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default="", help="run benchmarks whose name contains this")
     args = parser.parse_args(argv)
-    from drake_place.json_lines import JsonLine
-    from drake_place.json_output import RunRecord
+    from drake_place.io.json_lines import JsonLine
+    from drake_place.io.json_output import RunRecord
 
     run = RunRecord()
     for module in _modules():

@@ -15,7 +15,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from station.library import ObjectAsset
+from station.generators.library import ObjectAsset
 from station.parsing import MakeParser
 
 FLOOR_URL = "package://drake_place/models/furniture/ground.sdf"

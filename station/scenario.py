@@ -75,8 +75,8 @@ class Scenario:
     simulation_duration: float = 2.0
     # The MultibodyPlant: discrete time step (s) and contact model. Point contact by default: our
     # models carry point-contact stiffness, friction and dissipation, and support spheres at box
-    # corners and cylinder rims (see station/geometry_parts.py). For hydroelastic contact, set
-    # contact_model: hydroelastic_with_fallback and scene_graph_config below.
+    # corners and cylinder rims (see station/generators/geometry_parts.py). For hydroelastic
+    # contact, set contact_model: hydroelastic_with_fallback and scene_graph_config below.
     plant_config: MultibodyPlantConfig = field(
         default_factory=lambda: MultibodyPlantConfig(
             time_step=0.002,

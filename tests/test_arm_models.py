@@ -10,8 +10,8 @@ from scipy.optimize import minimize
 
 from station.arm_specs import ARMS, VIPER_S850, WAM7
 from station.denavit_hartenberg import forward_kinematics
+from station.generators.robot_models import MODELS_DIR, generated_models
 from station.parsing import MakeParser
-from station.robot_models import MODELS_DIR, generated_models
 
 
 def _load_arm(name: str):
@@ -168,8 +168,10 @@ def test_parallel_gripper_opens_at_least_10_cm():
 
 
 def test_committed_models_match_their_generators():
-    from station.furniture_models import generated_models as furniture_models
+    from station.generators.furniture_models import generated_models as furniture_models
 
     for relative, text in {**generated_models(), **furniture_models()}.items():
         committed = (MODELS_DIR / relative).read_text()
-        assert committed == text, f"{relative} is stale: run python -m station.robot_models"
+        assert committed == text, (
+            f"{relative} is stale: run python -m station.generators.robot_models"
+        )

@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_place.scene_view import WriteStaticHtml
 from drake_place.visualization.headless_browser import (
     BrowserError,
     FindChromium,
     HeadlessChromium,
 )
+from drake_place.visualization.scene_view import WriteStaticHtml
 
 pytestmark = [
     pytest.mark.browser,
@@ -196,7 +196,7 @@ def test_recording_replays_offline_in_chromium(falling_box_page):
 
 def test_station_recording_draws_its_meshes_offline(meshcat, tmp_path):
     """The demo's page: the robot's and objects' meshes load under the offline policy."""
-    from drake_place.scene_view import BuildStation, LoadUserScenario, SimulateStation
+    from drake_place.visualization.scene_view import BuildStation, LoadUserScenario, SimulateStation
 
     meshcat.Delete("/drake")
     scenario, source = LoadUserScenario("starter", "{simulation_duration: 0.2}")

@@ -197,7 +197,7 @@ def _recorder(calls: list, result=None):
 
 def test_solve_passes_its_seed_or_the_scenarios(monkeypatch, tmp_path):
     calls: list = []
-    monkeypatch.setattr("drake_place.planning.PlanScenario", _recorder(calls))
+    monkeypatch.setattr("drake_place.pipeline.planning.PlanScenario", _recorder(calls))
     with pytest.raises(_StopError):
         main(["solve", "starter", "--seed", "5", "--json", str(tmp_path / "o.json")])
     with pytest.raises(_StopError):
@@ -218,8 +218,8 @@ def test_place_passes_its_seed_to_clouds_and_sampling(monkeypatch, tmp_path):
             [type("A", (), {"name": areas[0].name, "cloud_W": cloud})],
         )
 
-    monkeypatch.setattr("drake_place.placing.PerfectClouds", clouds)
-    monkeypatch.setattr("drake_place.placing.PlaceClouds", _recorder(calls))
+    monkeypatch.setattr("drake_place.pipeline.placing.PerfectClouds", clouds)
+    monkeypatch.setattr("drake_place.pipeline.placing.PlaceClouds", _recorder(calls))
     with pytest.raises(_StopError):
         main(["place", "--area", str(AREAS / "pen_holder_cup_1.sdf"),
               "--object", str(OBJECTS / "pen_1.sdf"), "--perfect-clouds", "--seed", "11",
@@ -273,13 +273,17 @@ def test_verbose_enables_our_loggers_only():
 
     try:
         cli.ConfigureLogging(verbose=True)
-        for name in ("drake_place.placing", "station.mesh_models", "optimization.plan"):
+        for name in (
+            "drake_place.pipeline.placing",
+            "station.generators.mesh_models",
+            "optimization.plan",
+        ):
             assert logging.getLogger(name).isEnabledFor(logging.INFO), name
         for name in ("trimesh", "matplotlib", "PIL"):
             assert not logging.getLogger(name).isEnabledFor(logging.INFO), name
     finally:
         cli.ConfigureLogging(verbose=False)
-    assert not logging.getLogger("drake_place.placing").isEnabledFor(logging.INFO)
+    assert not logging.getLogger("drake_place.pipeline.placing").isEnabledFor(logging.INFO)
 
 
 # Errors a user can cause: one line naming the thing, exit code 2, no traceback.
@@ -395,7 +399,7 @@ def test_a_multi_line_user_error_still_prints_one_line(monkeypatch, capsys):
     def fail():
         raise UserError("thing.yaml: expected\n  a mapping")
 
-    monkeypatch.setattr("drake_place.scenario_listing.ListScenarios", fail)
+    monkeypatch.setattr("drake_place.pipeline.scenario_listing.ListScenarios", fail)
     assert main(["scenarios"]) == 2
     assert capsys.readouterr().err == "drake-place: error: thing.yaml: expected a mapping\n"
 
@@ -404,7 +408,7 @@ def test_internal_errors_keep_their_traceback(monkeypatch):
     def fail():
         raise RuntimeError("a bug of ours")
 
-    monkeypatch.setattr("drake_place.scenario_listing.ListScenarios", fail)
+    monkeypatch.setattr("drake_place.pipeline.scenario_listing.ListScenarios", fail)
     with pytest.raises(RuntimeError, match="a bug of ours"):
         main(["scenarios"])
 

@@ -214,7 +214,7 @@ def test_the_papers_stability_datasets_build_a_small_version(tmp_path, name, lim
 
 
 def test_the_semantic_dataset_grades_every_pair(tmp_path):
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     manifest, data = LoadDataset(_build(tmp_path, "semantic"))
@@ -237,7 +237,7 @@ def test_perturbation_test_keeps_a_flat_box_stable():
         StabilityTestParams,
         WeldedModel,
     )
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     table, box = library.areas["flat_surface_table_1"], library.objects["box_2"]
@@ -279,8 +279,8 @@ def test_perceived_features_keep_the_labels_and_describe_kinect_clouds(reference
 
 
 def test_lowered_poses_touch_the_base_from_above():
+    from drake_place.candidates.sampling import LowerPoses
     from drake_place.cloud import Cloud
-    from drake_place.sampling import LowerPoses
 
     rng = np.random.default_rng(0)
     box = Cloud(rng.uniform(-0.05, 0.05, (400, 3)))

@@ -118,10 +118,10 @@ def _write_stability_dataset(out: Path, seed: int = 0) -> Path:
     """A dataset folder as `dataset_build` writes it: 6 pairs x 40 placements, cube-group
     orientations, labels 'upright on the table, on edge in the rack' with 10 % noise, and
     features that carry the label in every group."""
+    from drake_place.candidates.sampling import CubeRotations
     from drake_place.features.stability_features import feature_names
     from drake_place.labeling.dataset_build import SCHEMA_VERSION
-    from drake_place.sampling import CubeRotations
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     rng = np.random.default_rng(seed)
@@ -449,7 +449,7 @@ def test_table1_and_table5_on_the_synthetic_dataset(stability_dir, stability_dat
 def test_table6_with_synthetic_semantic_features():
     from drake_place.evaluation.semantic_experiments import RunTable6
     from drake_place.features.semantic_features import feature_names
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     objects = ["mug_1", "mug_2", "pen_1", "pen_2", "plate_1", "plate_2"]

@@ -24,7 +24,7 @@ from drake_place.evaluation.robot_trials import (
     TrialRecords,
 )
 from drake_place.evaluation.scene_layouts import AreaOfPile, RubricScore
-from station.trial_scenes import (
+from station.scenes.trial_scenes import (
     TABLE3_CELLS,
     ParseCell,
     TrialCellError,
@@ -68,7 +68,7 @@ def test_grasp_offset_shifts_along_every_axis_but_the_closing_one():
 
     from station.control.controller import OffsetGrasp
     from station.control.grasps import GraspCandidates, HandKind
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     (grasp, *_) = GraspCandidates(LoadLibrary().objects["bowl_1"], HandKind("panda"))
     moved = OffsetGrasp(grasp, np.array([0.003, -0.004, 0.005]))
@@ -112,7 +112,7 @@ def test_records_made_with_other_settings_are_refused(tmp_path):
 def test_a_run_summary_lists_objects_never_perceived_as_unplaced():
     from types import SimpleNamespace
 
-    from drake_place.run_scenario import RunResult
+    from drake_place.pipeline.run import RunResult
     from optimization.plan import Plan
 
     pipeline = SimpleNamespace(station=SimpleNamespace(object_names=("cup_1", "box_2")))
@@ -276,9 +276,9 @@ def _rest_pose(asset, xy, surface_z: float, lift: float = 0.0) -> np.ndarray:
 
 
 def test_settle_layout_keeps_a_resting_box_and_flags_a_dropped_cup_and_a_wrong_base():
-    from station.layout_settling import SettleLayout
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
     from station.scenario import LoadScenario
+    from station.scenes.layout_settling import SettleLayout
 
     scenario = LoadScenario(name="starter")
     objects = LoadLibrary().objects
@@ -383,7 +383,7 @@ def test_experiment_bad_options_are_one_line_errors(extra, message, tmp_path, ca
 
 def test_table3_ci_spec_leaves_training_pairs_for_every_ci_cell():
     from drake_place.labeling.dataset_spec import LoadDatasetSpec
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     spec = LoadDatasetSpec("table3_ci")
     objects = LoadLibrary().objects
@@ -434,7 +434,7 @@ def test_jobs_run_in_workers_and_a_dying_worker_fails_only_its_own_job():
 
 
 def test_piles_group_each_object_with_what_it_stands_on():
-    from station.layout_settling import Piles
+    from station.scenes.layout_settling import Piles
 
     bases = {"b": "a", "a": "table", "c": "table", "d": "c", "e": "d"}
     piles = sorted(sorted(p) for p in Piles(["a", "b", "c", "d", "e"], bases))

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from drake_place.candidates.hanging_placements import SampleHangingPlacements
+from drake_place.candidates.sampling import CubeRotations
 from drake_place.cloud import Cloud, CloudError
-from drake_place.hanging_placements import SampleHangingPlacements
-from drake_place.sampling import CubeRotations
 
 MODELS = Path(__file__).resolve().parents[1] / "station" / "models"
 UPSIDE_DOWN = [j for j, R in enumerate(CubeRotations()) if R[2, 2] < -0.5]

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from drake_place.evaluation.robot_trials import RecordsError, TrialRecords
-from drake_place.json_lines import (
+from drake_place.io.json_lines import (
     AppendJsonLine,
     JsonLine,
     JsonLinesError,

@@ -8,8 +8,8 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from drake_place.labeling.preference_labels import LabelPreference, PositiveLabel
 from drake_place.labeling.stability_test import StabilityTester, WeldedModel
-from station import area_models
-from station.library import LoadLibrary
+from station.generators import area_models
+from station.generators.library import LoadLibrary
 
 
 def _X(rpy_deg, p):

@@ -205,7 +205,7 @@ def test_semantic_features_match_the_extractor_and_are_cached(small_semantic_dat
         ModelCloud,
         SemanticFeatures,
     )
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     data = LoadSemanticData(small_semantic_dataset)
     assert data.X.shape == (6, 801) and len(data.feature_names) == 801
@@ -275,10 +275,10 @@ def test_train_command_rejects_bad_input_in_one_line(tmp_path, capsys):
 
 
 def test_shipped_default_model_prefers_a_plate_lying_flat_on_a_table():
+    from drake_place.candidates.sampling import SamplePlacements
     from drake_place.features.stability_features import ComputeStabilityFeatures
     from drake_place.perception.model_points import SampleModelSurface
-    from drake_place.sampling import SamplePlacements
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     path = DefaultModelPath()
     assert path.is_file() and path.stat().st_size < 5e6

@@ -12,14 +12,14 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_place.cli import main
-from drake_place.scene_view import HoldRobot
-from station import area_models, object_models
+from drake_place.visualization.scene_view import HoldRobot
 from station.builder import MakeStation
 from station.drop_test import DropObjects
-from station.library import MODELS_DIR, LoadLibrary, LoadPreferences, generated_files
+from station.generators import area_models, object_models
+from station.generators.library import MODELS_DIR, LoadLibrary, LoadPreferences, generated_files
 from station.parsing import MakeParser
 from station.scenario import LoadScenario
-from station.scenes import SCENARIOS_DIR, SCENES, scenario_text
+from station.scenes.paper_scenes import SCENARIOS_DIR, SCENES, scenario_text
 
 PAPER_AREA_KINDS = {
     "dish_rack",
@@ -75,7 +75,7 @@ def test_library_counts_match_the_paper(library):
 def test_committed_library_matches_its_generators():
     for relative, text in generated_files().items():
         assert (MODELS_DIR / relative).read_text() == text, (
-            f"{relative}: run python -m station.library"
+            f"{relative}: run python -m station.generators.library"
         )
 
 
@@ -83,7 +83,7 @@ def test_committed_scenes_match_their_generator(library):
     for spec in SCENES:
         path = SCENARIOS_DIR / f"{spec.name}.yaml"
         assert path.read_text() == scenario_text(spec, library), (
-            f"{path}: run python -m station.scenes"
+            f"{path}: run python -m station.scenes.paper_scenes"
         )
 
 

@@ -5,7 +5,7 @@ import pytest
 import trimesh
 from pydrake.multibody.plant import MultibodyPlant
 
-from station.mesh_models import IsMeshFile, MakeMeshModel, MeshModelError
+from station.generators.mesh_models import IsMeshFile, MakeMeshModel, MeshModelError
 from station.parsing import MakeParser
 
 

@@ -35,7 +35,7 @@ from station.control.trajectories import (
     PlanTransit,
     RobotMotionLimits,
 )
-from station.library import LoadLibrary
+from station.generators.library import LoadLibrary
 from station.scenario import LoadScenario
 
 TABLE_TOP_M = 0.741484  # flat_surface_table_1's surface height.
@@ -160,7 +160,7 @@ def test_rim_panel_grasps_lie_flat_on_one_rim_panel(library):
     """Each rim_panel grasp closes along its panel's normal (the pads parallel to the panel's
     faces), centred on the panel's mid-surface, and both pads' spheres nearest the fingertips
     fall on the panel (inside its slant length), the tips short of its inner end."""
-    from station.object_models import (
+    from station.generators.object_models import (
         PLATE_RIM_INNER_FRACTION,
         PLATE_RIM_PANELS,
         PLATE_RIM_WALL_M,

@@ -9,7 +9,7 @@ import trimesh
 
 from drake_place.cli import main
 from drake_place.learning import DefaultModelPath
-from station.library import LoadLibrary
+from station.generators.library import LoadLibrary
 from station.parsing import ResolveUrl
 
 pytestmark = pytest.mark.skipif(

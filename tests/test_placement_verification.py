@@ -125,7 +125,7 @@ def test_the_top_of_a_pile_falls_back_to_direct_placements():
     """PlanTasks: the base of a pile goes first; the object planned on top of it gets the
     planned placement and then its next-best direct ones (in case its base cannot be
     reached), skipping poses within 2 cm of each other."""
-    from drake_place.pipeline import PlanTasks
+    from drake_place.pipeline.diagram import PlanTasks
     from optimization.placement_problem import (
         DirectCandidate,
         PlacementObject,

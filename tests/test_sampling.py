@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from drake_place.cloud import Cloud, CloudError
-from drake_place.naive_sampling import NaivePlacements
-from drake_place.sampling import (
+from drake_place.candidates.naive_sampling import NaivePlacements
+from drake_place.candidates.sampling import (
     CubeRotations,
     InvertTransform,
     MakeTransform,
     SampleLocations,
     SamplePlacements,
 )
+from drake_place.cloud import Cloud, CloudError
 
 
 def _box(size, n, seed=0):
@@ -179,7 +179,7 @@ def test_lowering_and_penetration_agree_with_the_one_at_a_time_definition(jitter
 
 
 def test_a_base_surface_reused_for_many_objects_gives_the_same_candidates():
-    from drake_place.sampling import BaseSurface
+    from drake_place.candidates.sampling import BaseSurface
 
     rack = _rack(1)
     surface = BaseSurface.Make(rack)
@@ -192,7 +192,7 @@ def test_a_base_surface_reused_for_many_objects_gives_the_same_candidates():
 
 
 def test_distinct_configurations_keep_one_of_each_symmetric_set():
-    from drake_place.sampling import DistinctConfigurations
+    from drake_place.candidates.sampling import DistinctConfigurations
 
     theta = np.linspace(0, 2 * np.pi, 90, endpoint=False)
     z = np.linspace(-0.06, 0.06, 25)

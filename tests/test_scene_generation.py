@@ -14,10 +14,11 @@ from pydrake.systems.analysis import Simulator
 from drake_place.cli import main
 from drake_place.commands import scenes as scenes_command
 from drake_place.evaluation.scene_experiments import _Load
-from drake_place.scene_view import HoldRobot
+from drake_place.visualization.scene_view import HoldRobot
 from station.builder import MakeStation
-from station.library import LoadLibrary
-from station.scene_generation import (
+from station.generators.library import LoadLibrary
+from station.scenes.paper_scenes import AreaPlacement, SceneSpec, _check_layout, _draw_objects
+from station.scenes.random_scenes import (
     RECIPES,
     SCENE_KINDS,
     STANDOFF_M,
@@ -27,7 +28,6 @@ from station.scene_generation import (
     SceneGenerationError,
     WorldFootprints,
 )
-from station.scenes import AreaPlacement, SceneSpec, _check_layout, _draw_objects
 
 # Seeds the shipped scenes never used (they use 0) and the generator was not tuned on.
 SEEDS = range(1000, 1008)

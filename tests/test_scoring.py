@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import trimesh
 
+from drake_place.candidates.sampling import CubeRotations
 from drake_place.cloud import Cloud
 from drake_place.features.semantic_features import FpfhVocabulary, SemanticFeatureExtractor
 from drake_place.features.stability_features import feature_names
-from drake_place.sampling import CubeRotations
 from drake_place.scoring.placement_scorer import (
     PlacementScorer,
     ScorePlacements,
@@ -239,12 +239,12 @@ def test_two_worker_processes_score_exactly_as_one(boxes_on_table):
 
 
 def test_shared_object_and_base_caches_give_the_same_features(boxes_on_table):
+    from drake_place.candidates.sampling import SamplePlacements
     from drake_place.features.stability_features import (
         ComputeStabilityFeatures,
         StabilityFeatureComputer,
         StabilityParams,
     )
-    from drake_place.sampling import SamplePlacements
 
     small, large, table, *_ = boxes_on_table
     counter = _table_cloud((0.3, 0.5), z=0.9)

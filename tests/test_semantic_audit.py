@@ -8,7 +8,7 @@ from drake_place.evaluation.semantic_audit import AuditMarkdown, SceneAssets, Su
 
 
 def test_scene_assets_name_the_library_models_of_every_object_and_area():
-    from drake_place.scene_view import LoadUserScenario
+    from drake_place.visualization.scene_view import LoadUserScenario
 
     scenario, _ = LoadUserScenario("apt_1")
     objects, areas = SceneAssets(scenario)

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 
+from drake_place.candidates.sampling import SamplePlacements
 from drake_place.cloud import Cloud, CloudError
 from drake_place.features.semantic_features import (
     ColourHistogram,
@@ -19,7 +20,6 @@ from drake_place.features.semantic_features import (
     SemanticFeatureExtractor,
     feature_names,
 )
-from drake_place.sampling import SamplePlacements
 
 
 def _box(size, n, rng, colour=None):

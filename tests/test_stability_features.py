@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from drake_place.candidates.sampling import MakeTransform, SamplePlacements
 from drake_place.cloud import Cloud, CloudError
 from drake_place.features.naive_stability_features import NaiveStabilityFeatures
 from drake_place.features.stability_features import (
@@ -16,7 +17,6 @@ from drake_place.features.stability_features import (
     StabilityParams,
     feature_names,
 )
-from drake_place.sampling import MakeTransform, SamplePlacements
 
 
 def _grid_box(size, spacing):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_place.scene_view import HoldRobot
+from drake_place.visualization.scene_view import HoldRobot
 from station.builder import MakeStation
 from station.scenario import LoadScenario, ScenarioError
 

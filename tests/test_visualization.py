@@ -19,9 +19,7 @@ from pydrake.math import RollPitchYaw
 from drake_place.cli import main as cli_main
 from drake_place.cloud import Cloud
 from drake_place.errors import UserError
-from drake_place.meshcat_session import StartMeshcat
 from drake_place.perception.segmentation import Segment
-from drake_place.scene_view import WriteStaticHtml
 from drake_place.scoring.scene_candidates import ObjectCloud
 from drake_place.visualization import (
     NEXT_STAGE,
@@ -39,11 +37,13 @@ from drake_place.visualization import (
     ShowTrajectory,
     StepThrough,
 )
+from drake_place.visualization.meshcat_session import StartMeshcat
 from drake_place.visualization.offline_html import (
     WEBXR_PROFILES_CDN,
     MakeOffline,
     OfflineHtmlError,
 )
+from drake_place.visualization.scene_view import WriteStaticHtml
 from drake_place.visualization.step_through import _PackStrMap
 from optimization.placement_problem import (
     DirectCandidate,

@@ -13,7 +13,7 @@ _LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from drake_place.json_output import AddOptionalJsonArgument
+    from drake_place.io.json_output import AddOptionalJsonArgument
 
     AddOptionalJsonArgument(
         parser,
@@ -22,8 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from drake_place.json_output import CheckWritable, EmitJson
-    from station.library import INDEX_PATH, LoadLibrary
+    from drake_place.io.json_output import CheckWritable, EmitJson
+    from station.generators.library import INDEX_PATH, LoadLibrary
 
     CheckWritable(args.json)
     library = LoadLibrary()

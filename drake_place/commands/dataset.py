@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
+    from drake_place.io.json_output import CheckWritable, WriteJson
     from drake_place.labeling.dataset_build import (
         BuildDataset,
         CheckDataset,
@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     check = CheckDataset(args.out)
     print(json.dumps(check))
     if args.json:
-        from drake_place.json_output import RunRecord
+        from drake_place.io.json_output import RunRecord
 
         result |= {
             "spec": spec.name,

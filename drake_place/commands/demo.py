@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from drake_place.json_output import CheckWritable, WriteJson
+from drake_place.io.json_output import CheckWritable, WriteJson
 
 NAME = "demo"
 HELP = "run the main job on the embedded default scenario (perceive, score, plan, place)"
@@ -41,8 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from drake_place.demo import RunDemo
     from drake_place.errors import UserError
+    from drake_place.pipeline.demo import RunDemo
 
     if args.step and args.no_meshcat:
         raise UserError("--step needs Meshcat (drop --no-meshcat)")

@@ -95,7 +95,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from drake_place.json_output import CheckWritable
+    from drake_place.io.json_output import CheckWritable
 
     _check_options(args)
     CheckWritable(args.json)
@@ -212,7 +212,7 @@ def _semantic_audit(args: argparse.Namespace):
     from drake_place.evaluation.results import WrittenOutputs
     from drake_place.evaluation.scene_experiments import TABLE7_SCENES
     from drake_place.evaluation.semantic_audit import AuditMarkdown, RunSemanticAudit
-    from drake_place.json_output import WriteJson
+    from drake_place.io.json_output import WriteJson
     from drake_place.labeling.dataset_build import DatasetError
 
     scenes = [s for s in (args.scenes or ",".join(TABLE7_SCENES)).split(",") if s]

@@ -98,7 +98,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, RunRecord, WriteJson
+    from drake_place.io.json_output import CheckWritable, RunRecord, WriteJson
 
     for flag, path in (("--json", args.json), ("--markdown", args.markdown)):
         CheckWritable(path, flag)
@@ -147,7 +147,7 @@ def _Table3(args, trials: int, records: Path) -> tuple[list[dict], str]:
         Table3Markdown,
     )
     from drake_place.learning.training import ResolveDataset, TrainingError
-    from station.trial_scenes import TABLE3_CELLS, ParseCell, TrialCellError
+    from station.scenes.trial_scenes import TABLE3_CELLS, ParseCell, TrialCellError
 
     try:
         cells = [ParseCell(c).name for c in (args.cells or [c.name for c in TABLE3_CELLS])]

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
+    from drake_place.io.json_output import CheckWritable, WriteJson
     from drake_place.perception.perceive import (
         PerceiveCloudFile,
         PerceiveScenario,
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         WriteSegments,
     )
     from drake_place.perception.point_cloud_io import IsCloudFile
-    from drake_place.scene_view import LoadUserScenario, WriteStaticHtml
+    from drake_place.visualization.scene_view import LoadUserScenario, WriteStaticHtml
     from station.scenario import ScenarioError
 
     if args.views < 1:
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"not seen: {', '.join(perception.missing)}")
     print(f"perceived in {sum(perception.seconds.values()):.1f} s; wrote {summary}")
     if args.html:
-        from drake_place.meshcat_session import StartMeshcat
+        from drake_place.visualization.meshcat_session import StartMeshcat
 
         meshcat = StartMeshcat(0)
         ShowSegments(meshcat, perception.segments)

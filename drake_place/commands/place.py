@@ -78,8 +78,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, RunRecord, WriteJson
-    from drake_place.placing import (
+    from drake_place.io.json_output import CheckWritable, RunRecord, WriteJson
+    from drake_place.pipeline.placing import (
         ParsePose,
         PerceivedClouds,
         PerfectClouds,

@@ -42,12 +42,12 @@ def run(args: argparse.Namespace) -> int:
     import copy
 
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
-    from drake_place.meshcat_session import StartMeshcat
-    from drake_place.run_scenario import RunScenario
-    from drake_place.scene_view import WriteStaticHtml
+    from drake_place.io.json_output import CheckWritable, WriteJson
+    from drake_place.pipeline.run import RunScenario
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
     from drake_place.visualization import StepThrough
+    from drake_place.visualization.meshcat_session import StartMeshcat
+    from drake_place.visualization.scene_view import WriteStaticHtml
 
     if args.trials < 1:
         raise UserError(f"--trials {args.trials}: expected at least 1")
@@ -108,11 +108,11 @@ TRIAL_PREFIX = "table3/"
 
 def LoadRunScenario(name: str, scenario_text: str, seed: int):
     """(scenario, source) of a shipped name or YAML, or of a Table III trial scene
-    'table3/CELL' generated for `seed` (station.trial_scenes)."""
+    'table3/CELL' generated for `seed` (station.scenes.trial_scenes)."""
     from drake_place.errors import UserError
-    from drake_place.scene_view import LoadUserScenario
+    from drake_place.visualization.scene_view import LoadUserScenario
     from station.scenario import LoadScenario, ScenarioError
-    from station.trial_scenes import ParseCell, TrialCellError, TrialScenarioText
+    from station.scenes.trial_scenes import ParseCell, TrialCellError, TrialScenarioText
 
     if not name.startswith(TRIAL_PREFIX):
         return LoadUserScenario(name, scenario_text)

@@ -15,7 +15,7 @@ _LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from drake_place.json_output import AddOptionalJsonArgument
+    from drake_place.io.json_output import AddOptionalJsonArgument
 
     AddOptionalJsonArgument(
         parser,
@@ -24,8 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from drake_place.json_output import CheckWritable, EmitJson
-    from drake_place.scenario_listing import ListScenarios
+    from drake_place.io.json_output import CheckWritable, EmitJson
+    from drake_place.pipeline.scenario_listing import ListScenarios
 
     CheckWritable(args.json)
     start = time.perf_counter()

@@ -18,14 +18,14 @@ EXAMPLE = (
     "--json out/scenes/apartment_7.json"
 )
 ACTIONS = ("generate",)
-# station.scene_generation.SCENE_KINDS (a test checks); not imported, so that --help stays quick.
+# station.scenes.random_scenes.SCENE_KINDS (a test checks); not imported, so --help stays quick.
 KINDS = ("office", "apartment", "kitchen")
 
 _LOG = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from drake_place.json_output import AddOptionalJsonArgument
+    from drake_place.io.json_output import AddOptionalJsonArgument
 
     parser.add_argument(
         "action",
@@ -50,9 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import STDOUT, CheckWritable, EmitJson, RunRecord
-    from station.library import LoadLibrary
-    from station.scene_generation import (
+    from drake_place.io.json_output import STDOUT, CheckWritable, EmitJson, RunRecord
+    from station.generators.library import LoadLibrary
+    from station.scenes.random_scenes import (
         GeneratedSceneText,
         GenerateScene,
         SceneGenerationError,

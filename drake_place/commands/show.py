@@ -23,9 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from drake_place.json_output import CheckWritable
-    from drake_place.meshcat_session import StartMeshcat
-    from drake_place.scene_view import (
+    from drake_place.io.json_output import CheckWritable
+    from drake_place.visualization.meshcat_session import StartMeshcat
+    from drake_place.visualization.scene_view import (
         BuildStation,
         LoadUserScenario,
         PublishStation,

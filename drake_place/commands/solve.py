@@ -45,10 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, RunRecord, WriteJson
-    from drake_place.planning import PlanScenario, PlanToJson
-    from drake_place.scene_view import LoadUserScenario
+    from drake_place.io.json_output import CheckWritable, RunRecord, WriteJson
+    from drake_place.pipeline.planning import PlanScenario, PlanToJson
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from drake_place.visualization.scene_view import LoadUserScenario
     from station.scenario import ScenarioError
 
     if args.top_k < 1:

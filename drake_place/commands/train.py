@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
+    from drake_place.io.json_output import CheckWritable, WriteJson
     from drake_place.learning.model_file import ModelFileError
     from drake_place.learning.training import (
         ResolveDataset,

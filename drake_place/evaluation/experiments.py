@@ -63,7 +63,7 @@ def ExperimentInputs(dataset_dir: Path, seed: int) -> dict:
     seed, and the command line and commit."""
     import json
 
-    from drake_place.json_output import RunRecord
+    from drake_place.io.json_output import RunRecord
 
     manifest = json.loads((Path(dataset_dir) / "manifest.json").read_text())
     return {
@@ -90,7 +90,7 @@ def WriteOutputs(
     from drake_place.evaluation.roc_plots import SaveRocPlot
     from drake_place.evaluation.table_plots import SaveTableBarChart
     from drake_place.evaluation.tables import RenderMarkdown
-    from drake_place.json_output import WriteJson
+    from drake_place.io.json_output import WriteJson
 
     if json_path is not None:
         WriteJson(json_path, result.as_json())

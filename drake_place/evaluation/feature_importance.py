@@ -274,7 +274,7 @@ def WriteFeatureImportanceReport(
 ) -> WrittenOutputs:
     """The importance of a model file's stability model as JSON, Markdown and
     `plots_dir/features_importance.png`; each only when asked."""
-    from drake_place.json_output import WriteJson
+    from drake_place.io.json_output import WriteJson
 
     importance = ModelFeatureImportance(model_path)
     if json_path is not None:

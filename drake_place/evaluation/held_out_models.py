@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from station.library import LoadLibrary
+from station.generators.library import LoadLibrary
 
 
 class LearningScenarioError(ValueError):

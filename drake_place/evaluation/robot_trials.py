@@ -1,7 +1,7 @@
 """The single-object robot trials of Table III (Sec. VI-F), in simulation.
 
 Each trial is one run of the one-diagram pipeline (`run_scenario.RunScenario`) on a trial scene
-(`station.trial_scenes`): perceive with the Kinect, score, plan, and carry the object to its
+(`station.scenes.trial_scenes`): perceive with the Kinect, score, plan, and carry the object to its
 designated area with the arm. A trial is randomised by its seed: the object's start pose, the
 Kinect's depth noise (the scenario's `random_seed`) and the grasp offset (the controller's
 `MotionSettings.grasp_offset_m`, seeded by the run's seed). Trial k of every cell, model and mode
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_place.json_lines import AppendJsonLine, JsonLinesError, ReadJsonLines
+from drake_place.io.json_lines import AppendJsonLine, JsonLinesError, ReadJsonLines
 
 MODELS = ("SESO", "NENO")
 MODES = ("known", "raw")
@@ -162,11 +162,11 @@ def RunTrial(
     grasp_offset_m: float = DEFAULT_GRASP_OFFSET_M,
 ) -> dict:
     """Runs one trial and returns its record (JSON-ready)."""
-    from drake_place.run_scenario import RunScenario
+    from drake_place.pipeline.run import RunScenario
     from drake_place.scoring.placement_verification import VerificationConfig
     from station.control.controller import MotionSettings
     from station.scenario import LoadScenario
-    from station.trial_scenes import ParseCell, TrialScenarioText, TrialStart
+    from station.scenes.trial_scenes import ParseCell, TrialScenarioText, TrialStart
 
     cell = ParseCell(key.cell)
     scenario = LoadScenario(scenario_text=TrialScenarioText(cell, seed))
@@ -225,7 +225,7 @@ def RunTrialJob(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float
 
 def RecordHead(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float) -> dict:
     """What every trial record starts with: which trial, and the settings it ran with."""
-    from station.trial_scenes import ParseCell
+    from station.scenes.trial_scenes import ParseCell
 
     cell = ParseCell(key.cell)
     return {

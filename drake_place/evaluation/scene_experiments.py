@@ -72,7 +72,7 @@ def _Id(scene: str, method: str, trial: int, max_objects: int | None, execute: b
 
 
 def _Load(scene: str, max_objects: int | None):
-    from drake_place.scene_view import LoadUserScenario
+    from drake_place.visualization.scene_view import LoadUserScenario
 
     scenario, source = LoadUserScenario(scene)
     return LimitObjects(scenario, max_objects), source
@@ -197,7 +197,7 @@ def ExecuteScene(scenario, model, seed: int, source: str) -> dict:
     """Runs the scene with the arm; the same fields as PlanAndJudge's, from the run's
     outcomes, plus each object's failure class."""
     from drake_place.evaluation.scene_layouts import AreaOfPile
-    from drake_place.run_scenario import RunScenario
+    from drake_place.pipeline.run import RunScenario
 
     result = RunScenario(scenario, model, seed=seed, source=source)
     summary = result.Summary()

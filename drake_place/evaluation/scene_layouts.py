@@ -18,8 +18,8 @@ footprints apart.
   what learnt semantics can reach, so the gap to it splits into semantics and the rest.
 
 Judging (the paper asked two human raters; here everything is computed):
-- stable: `station.layout_settling.SettleLayout`: the placed objects released together at their
-  planned poses (each area's in a simulation of its own); still after 2 s, within 3 cm
+- stable: `station.scenes.layout_settling.SettleLayout`: the placed objects released together
+  at their planned poses (each area's in a simulation of its own); still after 2 s, within 3 cm
   (horizontally) and 15 degrees of the plan, touching its base.
 - correct: the library's preference table grades the object's category on the kind of area its
   pile stands on 'good' or better (`Library.is_semantically_correct`).
@@ -105,7 +105,7 @@ def OracleRanked(ranked, categories: dict[str, str], area_kinds: dict[str, str])
     """The RankedPlacements of `table-oracle`: every candidate's semantic log-potential set
     from the preference table (ORACLE_LOG_POTENTIAL of the grade of the object's category,
     `categories` by object name, on the area's kind); stacked candidates get grade 1's."""
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     problem = ranked.problem
@@ -151,8 +151,8 @@ def JudgeLayout(scenario, plan, not_perceived: Sequence[str] = ()) -> list[dict]
     settled in simulation, and its failure class: perception (in `not_perceived`), program
     (left unplaced), unstable (placed, did not stand), or None."""
     from station.control.controller import ObjectAssets
-    from station.layout_settling import Piles, SettleLayout
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
+    from station.scenes.layout_settling import Piles, SettleLayout
 
     library = LoadLibrary()
     area_kinds = dict(scenario.area_kinds)
@@ -268,7 +268,7 @@ def PlanAndJudge(
     """Perceives and scores `scenario` once, then plans it by each method and judges the
     layouts; per method: objects (judged), stable/correct/preferred %, score, per-area
     scores, unplaced names and seconds."""
-    from drake_place.planning import PlanScenario, SolveRanked
+    from drake_place.pipeline.planning import PlanScenario, SolveRanked
     from station.control.controller import ObjectAssets
 
     start = time.perf_counter()

@@ -52,9 +52,9 @@ def AuditScene(
     from drake_place.perception.perceive import PerceiveScenario
     from drake_place.perception.preprocessing import VoxelDownsample
     from drake_place.perception.segmentation import AREA, OBJECT
-    from drake_place.planning import OBJECT_SCORING_VOXEL_M
-    from drake_place.scene_view import LoadUserScenario
-    from station.library import LoadLibrary
+    from drake_place.pipeline.planning import OBJECT_SCORING_VOXEL_M
+    from drake_place.visualization.scene_view import LoadUserScenario
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     scenario, source = LoadUserScenario(scene)
@@ -139,7 +139,7 @@ def RunSemanticAudit(
 ) -> dict:
     """The audit's JSON: rows, and a summary per model, per scene and over all scenes.
     `model_paths`: label -> model file (None: the shipped default)."""
-    from drake_place.json_output import RunRecord
+    from drake_place.io.json_output import RunRecord
     from drake_place.learning import DefaultModelPath
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
 

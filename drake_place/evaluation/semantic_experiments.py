@@ -131,7 +131,7 @@ def RunTable6(
     on its training pairs (`BoundedDecisions`), as the scorer bounds the shipped model's."""
     from tqdm import tqdm
 
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     make_model = make_model or SemanticModelFactory()
     load = load or DefaultSemanticLoader

@@ -149,7 +149,7 @@ def _centre_of_mass(url: str) -> np.ndarray:
 def BaselineScores(data: StabilityData, method: str, rows: np.ndarray) -> np.ndarray:
     """Scores of baseline `method` on `rows` (all rows of whole pairs): NaN where it does not
     apply (`trimesh-stable` off flat surfaces)."""
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     a = data.arrays
@@ -267,7 +267,7 @@ def _ordered_groups(data: StabilityData, by: str, rows: np.ndarray) -> list[str]
 
 
 def _area_label(data: StabilityData, area: str) -> str | None:
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     asset = LoadLibrary().areas[area]
     return paper_figures.PaperAreaColumn(asset.kind, asset.design)

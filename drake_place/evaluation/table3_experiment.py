@@ -69,7 +69,7 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
     from tqdm import tqdm
 
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
-    from station.trial_scenes import ParseCell
+    from station.scenes.trial_scenes import ParseCell
 
     config.cells = list(dict.fromkeys(ParseCell(c).name for c in config.cells))
     cells = [ParseCell(c) for c in config.cells]

@@ -68,7 +68,7 @@ def _pair_seed(spec: DatasetSpec, pair: int) -> int:
 
 def ResolvePairs(spec: DatasetSpec) -> list[Pair]:
     """Expands the spec's categories and kinds into (object, area) pairs, in a fixed order."""
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     pairs, seen = [], set()
@@ -135,7 +135,7 @@ def _loads(path: Path) -> bool:
 
 def _pair_clouds(spec: DatasetSpec, pair: Pair, seed: int) -> tuple[Cloud, Cloud]:
     """The object's cloud in its frame O and the area's cloud in W (area welded at W)."""
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     obj, area = library.objects[pair.object], library.areas[pair.area]
@@ -188,7 +188,7 @@ def _perceived_clouds(obj, area, seed: int) -> tuple[Cloud, Cloud]:
 def PreparePair(spec: DatasetSpec, pair: Pair, out_dir: Path) -> int:
     """Writes (once) the pair file: clouds and a seeded random subset of the candidates.
     Returns how many candidates it holds."""
-    from drake_place.sampling import SamplePlacements
+    from drake_place.candidates.sampling import SamplePlacements
 
     path = out_dir / f"pairs/pair_{pair.index:05d}.npz"
     if _loads(path):
@@ -236,7 +236,7 @@ def RunTask(spec: DatasetSpec, manifest: dict, task: Task, out_dir: Path) -> dic
     from drake_place.features.stability_features import ComputeStabilityFeatures
     from drake_place.labeling.preference_labels import LabelPreference, PositiveLabel
     from drake_place.labeling.stability_test import StabilityTester, WeldedModel
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     start_time = time.perf_counter()
     path = out_dir / task.file
@@ -290,7 +290,7 @@ def RunTask(spec: DatasetSpec, manifest: dict, task: Task, out_dir: Path) -> dic
 
 
 def _write_semantic(spec: DatasetSpec, pairs: list[Pair], manifest: dict, out_dir: Path) -> None:
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     grades = [
@@ -328,7 +328,7 @@ class BuildSummary:
 
 def _manifest(spec: DatasetSpec, pairs: list[Pair], counts: list[int], limit: int | None) -> dict:
     from drake_place.features.stability_features import feature_names
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     objects = sorted({p.object for p in pairs})
@@ -423,7 +423,7 @@ def BuildDataset(
 
 def _Runner(workers: int, scheduler: str | None):
     """A TaskRunner; an unreachable scheduler is a DatasetError."""
-    from drake_place.task_runner import SchedulerError, TaskRunner
+    from drake_place.pipeline.task_runner import SchedulerError, TaskRunner
 
     try:
         return TaskRunner(workers, scheduler)

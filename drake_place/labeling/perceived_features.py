@@ -46,10 +46,10 @@ PERCEIVED_SEED_OFFSET = 7919  # Seeds the perceived clouds apart from the source
 
 def _PerceivePair(manifest: dict, pair_index: int, src: Path, out: Path) -> int:
     """Writes the perceived shards of one pair; returns how many it wrote."""
+    from drake_place.candidates.sampling import LowerPoses
     from drake_place.cloud import Cloud
     from drake_place.features.stability_features import ComputeStabilityFeatures
-    from drake_place.sampling import LowerPoses
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     tasks = [t for t in manifest["tasks"] if t["pair"] == pair_index]
     todo = [t for t in tasks if not _loads(out / _PerceivedFile(t))]

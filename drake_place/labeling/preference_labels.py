@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from station.library import Library
+from station.generators.library import Library
 
 
 @dataclass(frozen=True)

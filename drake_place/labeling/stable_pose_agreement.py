@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_place.candidates.sampling import CubeRotations
 from drake_place.labeling.stability_test import StabilityTester, StabilityTestParams, WeldedModel
 from drake_place.perception.model_points import SampleModelSurface
-from drake_place.sampling import CubeRotations
 
 TABLE = "flat_surface_table_1"
 
@@ -59,7 +59,7 @@ def ComparePoses(
 ) -> PoseAgreement:
     import trimesh
 
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     asset, table = library.objects[object_name], library.areas[TABLE]

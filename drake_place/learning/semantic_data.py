@@ -206,7 +206,7 @@ def LoadSemanticClouds(
     from tqdm import tqdm
 
     from drake_place.labeling.dataset_build import CheckDataset
-    from station.library import LoadLibrary
+    from station.generators.library import LoadLibrary
 
     params = params or SemanticParams()
     dataset_dir = Path(dataset_dir)

@@ -22,17 +22,17 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from tqdm import tqdm
 
+from drake_place.candidates.sampling import (
+    BaseSurface,
+    CheckedConfigurations,
+    CubeRotations,
+    DistinctConfigurations,
+)
 from drake_place.cloud import Cloud
 from drake_place.features.stability_features import (
     ComputeStabilityFeatures,
     StabilityFeatureComputer,
     StabilityParams,
-)
-from drake_place.sampling import (
-    BaseSurface,
-    CheckedConfigurations,
-    CubeRotations,
-    DistinctConfigurations,
 )
 from drake_place.scoring.scene_candidates import (
     AreaCloud,
@@ -87,7 +87,7 @@ class ScorerConfig:
     workspace_centre_W: tuple[float, float, float] | None = None
     workspace_radius_m: float | None = None
     workspace_lift_m: float = 0.12
-    # Also hanging candidates (drake_place.hanging_placements: a glass upside down in a
+    # Also hanging candidates (drake_place.candidates.hanging_placements: a glass upside down in a
     # stemware holder's slot, a mug on a bar by its handle) where both clouds carry outward
     # normals of whole surfaces (model clouds); perceived clouds give none.
     hanging: bool = False
@@ -254,7 +254,7 @@ def _ScoreDirectInParallel(
 ) -> tuple[list[dict], int]:
     """`_ScoreDirect` of all objects: in this process, or a share of the objects per task on
     `workers` local processes or a dask `scheduler`. Adds each task's seconds to `seconds`."""
-    from drake_place.task_runner import TaskRunner
+    from drake_place.pipeline.task_runner import TaskRunner
 
     indices = list(range(len(objects)))
     if (workers <= 1 and not scheduler) or len(objects) < 2:

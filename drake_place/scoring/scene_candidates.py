@@ -19,14 +19,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from drake_place.cloud import Cloud, CloudError
-from drake_place.sampling import (
+from drake_place.candidates.sampling import (
     NUM_CONFIGURATIONS,
     CandidateSet,
     CubeRotations,
     SampleLocations,
     SamplePlacements,
 )
+from drake_place.cloud import Cloud, CloudError
 from optimization.placement_problem import ObjectConfiguration
 
 
@@ -127,8 +127,8 @@ def SampleDirect(
     surface=None,
 ) -> DirectCandidateSet | None:
     """Candidates of `obj` on `area` centred on the area's grid locations, with `hanging` also
-    the hanging ones (drake_place.hanging_placements, when both clouds have normals), each at
-    the location nearest its centroid; None if the object lands nowhere on it. `surface`
+    the hanging ones (drake_place.candidates.hanging_placements, when both clouds have normals),
+    each at the location nearest its centroid; None if the object lands nowhere on it. `surface`
     (sampling.BaseSurface of the area's cloud) saves recomputing it for every object."""
     try:
         candidates = SamplePlacements(
@@ -145,7 +145,7 @@ def SampleDirect(
     hung = None
     base = area.fine_cloud_W if area.fine_cloud_W is not None else area.cloud_W
     if hanging and obj.cloud_O.normals is not None and base.normals is not None:
-        from drake_place.hanging_placements import SampleHangingPlacements
+        from drake_place.candidates.hanging_placements import SampleHangingPlacements
 
         configuration, X_WO = SampleHangingPlacements(
             obj.cloud_O, base, configurations=configurations, seed=seed

@@ -67,7 +67,7 @@ from station.control.trajectories import (
     RobotMotionLimits,
     TrajectoryError,
 )
-from station.library import LoadLibrary, ObjectAsset
+from station.generators.library import LoadLibrary, ObjectAsset
 from station.scenario import Scenario
 
 

@@ -25,13 +25,17 @@ import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 
-from station.library import ObjectAsset
-from station.object_models import PLATE_RIM_INNER_FRACTION, PLATE_RIM_PANELS, PLATE_RIM_WALL_M
+from station.generators.library import ObjectAsset
+from station.generators.object_models import (
+    PLATE_RIM_INNER_FRACTION,
+    PLATE_RIM_PANELS,
+    PLATE_RIM_WALL_M,
+)
 
 PARALLEL = "parallel"
 THREE_FINGER = "three_finger"
 
-# PANDA's parallel gripper (station/robot_models.py).
+# PANDA's parallel gripper (station/generators/robot_models.py).
 PARALLEL_MAX_OPENING_M = 0.11
 PARALLEL_PAD_LENGTH_M = 0.07
 PARALLEL_TIP_BEYOND_G_M = 0.025

@@ -26,7 +26,7 @@ from pydrake.math import RigidTransform
 from station.control.grasps import GraspCandidates, HandKind, RankGrasps
 from station.control.inverse_kinematics import IkParams, SolvePickAndPlace, UnreachableError
 from station.control.planning_scene import PlanningScene
-from station.library import ObjectAsset
+from station.generators.library import ObjectAsset
 from station.scenario import Scenario
 
 # Quicker than the controller's: fewer random restarts (the check is repeated per candidate).

@@ -25,7 +25,7 @@ from station.control.controller import DEFAULT_MOTION_SETTINGS, MotionSettings
 from station.control.diagram import MakePickAndPlaceDiagram, PickAndPlaceDiagram
 from station.control.inverse_kinematics import DEFAULT_IK_PARAMS, IkParams
 from station.control.tasks import PickAndPlaceTask, TaskLog
-from station.library import LoadLibrary
+from station.generators.library import LoadLibrary
 from station.scenario import Scenario
 
 STILL_M = 0.01

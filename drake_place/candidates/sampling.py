@@ -37,8 +37,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.ndimage import maximum_filter
 
+from drake_place.candidates.lowering_kernel import LowerOntoGrid
 from drake_place.cloud import Cloud, CloudError
-from drake_place.lowering_kernel import LowerOntoGrid
 
 NUM_CONFIGURATIONS = 24
 

@@ -9,8 +9,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from drake_place.meshcat_session import StartMeshcat
-from drake_place.scene_view import LoadUserScenario, WriteStaticHtml
+from drake_place.visualization.meshcat_session import StartMeshcat
+from drake_place.visualization.scene_view import LoadUserScenario, WriteStaticHtml
 
 DEFAULT_SCENARIO = "kitchen_corner"
 
@@ -53,7 +53,7 @@ def RunDemo(
     """Runs the demo; `on_meshcat_ready(url)` is called as soon as Meshcat listens.
     `max_objects` keeps the scenario's first objects only (a quick run)."""
     from drake_place.errors import UserError
-    from drake_place.run_scenario import RunScenario
+    from drake_place.pipeline.run import RunScenario
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
     from drake_place.visualization import StepThrough
 

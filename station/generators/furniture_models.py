@@ -1,6 +1,7 @@
 """Furniture that is part of a scene but not a placing area: the ground, a pedestal for a fixed arm.
 
-`python -m station.furniture_models` rewrites the files under `station/models/furniture/`.
+`python -m station.generators.furniture_models` rewrites the files under
+`station/models/furniture/`.
 Lengths in m.
 """
 
@@ -11,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from station import sdf
+from station.generators import sdf
 
-MODELS_DIR = Path(__file__).resolve().parent / "models"
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 
 
 def _static_link(name: str, geometries: list[tuple[str, np.ndarray, str, sdf.Rgba]]) -> str:

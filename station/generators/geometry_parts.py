@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from station import sdf
+from station.generators import sdf
 
 
 @dataclass(frozen=True)

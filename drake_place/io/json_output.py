@@ -66,7 +66,7 @@ def RunRecord() -> dict:
     import subprocess
     import sys
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     commit = None
     try:
         commit = subprocess.run(

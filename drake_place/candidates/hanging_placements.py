@@ -94,8 +94,8 @@ from scipy import fft as scipy_fft
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
+from drake_place.candidates.sampling import CheckedConfigurations, CubeRotations, MakeTransform
 from drake_place.cloud import Cloud, CloudError
-from drake_place.sampling import CheckedConfigurations, CubeRotations, MakeTransform
 
 _WALL_NZ = 0.3  # |n_z| at most this: a wall point; below -this: entering a solid going up.
 _SEAT_NZ = 0.85  # n_z below -this (within ~32 degrees of straight down): a seat point.

@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from drake_place.candidates.sampling import CubeRotations, _LowerOnto, _MakeHeightMap
 from drake_place.cloud import Cloud
-from drake_place.sampling import CubeRotations, _LowerOnto, _MakeHeightMap
 
 
 def NaivePlacements(

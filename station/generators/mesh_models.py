@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from station import sdf
+from station.generators import sdf
 
 _LOG = logging.getLogger(__name__)
 
@@ -142,7 +142,7 @@ def MakeMeshModel(
     )
     body = sdf.link("body", None, inertia, visual + "".join(collisions))
     comment = (
-        f"Made from {path.name} by station/mesh_models.py: mass {mass:.4g} kg at "
+        f"Made from {path.name} by station/generators/mesh_models.py: mass {mass:.4g} kg at "
         f"{density_kg_per_m3:g} kg/m^3, {len(pieces)} convex pieces (CoACD)."
     )
     tmp = sdf_path.with_suffix(".tmp")

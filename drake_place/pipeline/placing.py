@@ -1,8 +1,8 @@
 """Placing what users bring: their objects and areas as model files, meshes or point clouds.
 
 - An SDFormat/URDF model is used as it is; a mesh (.obj, .stl, .ply with faces) first becomes a
-  model (station.mesh_models: mass from volume, CoACD convex collision pieces); a point cloud
-  (.ply without faces, .pcd, .npz) is used as its cloud.
+  model (station.generators.mesh_models: mass from volume, CoACD convex collision pieces); a
+  point cloud (.ply without faces, .pcd, .npz) is used as its cloud.
 - Models are perceived with the simulated Kinect (objects scanned from several views, each area
   from one camera looking at it), or sampled as perfect clouds (`perfect_clouds`).
 - Areas are welded with their model frame at `X_WA` (identity by default); an area cloud's
@@ -57,7 +57,7 @@ def ResolveUserFiles(
 ) -> list[UserFile]:
     """Classifies each file (model, mesh -> model, cloud); raises UserError naming the file and
     the flag (`what`) when it is missing or of an unknown type."""
-    from station.mesh_models import IsMeshFile, MakeMeshModel, MeshModelError
+    from station.generators.mesh_models import IsMeshFile, MakeMeshModel, MeshModelError
 
     paths = [Path(p) for p in paths]
     out = []
@@ -274,7 +274,7 @@ def PlaceClouds(
     if not several:
         out["placements"] = TopPlacements(ranked, objects[0].name, top)
         return out
-    from drake_place.planning import PlanToJson, SolveRanked
+    from drake_place.pipeline.planning import PlanToJson, SolveRanked
 
     plan = SolveRanked(ranked, solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)
     placements = []

@@ -1,9 +1,9 @@
 """Random scenes composed from the libraries: `drake-place scenes generate --seed S --kind K`.
 
-A generated scene is a `SceneSpec` (station/scenes.py), written by the same `scenario_text` as
-the shipped ones, so it loads, builds and runs wherever a shipped scenario does. The same
-(kind, seed) gives the same file, byte for byte. Lengths in m, angles in degrees, in the world's
-x-y plane (z up).
+A generated scene is a `SceneSpec` (station/scenes/paper_scenes.py), written by the same
+`scenario_text` as the shipped ones, so it loads, builds and runs wherever a shipped scenario
+does. The same (kind, seed) gives the same file, byte for byte. Lengths in m, angles in
+degrees, in the world's x-y plane (z up).
 
 Layout, as the shipped room scenes (`apt_1`, `office_1`, `kitchen`) arrange theirs:
 - POLAR (the WAM on its mobile base) starts at the origin, in a square room [-R, R]^2 (R: the
@@ -38,8 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from station.library import Library, LoadLibrary
-from station.scenes import (
+from station.generators.library import Library, LoadLibrary
+from station.scenes.paper_scenes import (
     AreaPlacement,
     SceneSpec,
     _check_layout,

@@ -1,6 +1,7 @@
-"""Running a scenario end to end in simulation: the one-diagram pipeline (drake_place.pipeline)
-simulated until the arm is done and the objects have settled, then every object's outcome
-measured (station.control.placement_outcome: stable, preferred, correct; planned vs final pose).
+"""Running a scenario end to end in simulation: the one-diagram pipeline
+(drake_place.pipeline.diagram) simulated until the arm is done and the objects have settled,
+then every object's outcome measured (station.control.placement_outcome: stable, preferred,
+correct; planned vs final pose).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from drake_place.pipeline import DEFAULT_VERIFICATION, BuildPipeline, PipelineDiagram
+from drake_place.pipeline.diagram import DEFAULT_VERIFICATION, BuildPipeline, PipelineDiagram
 from optimization.plan import Plan
 
 

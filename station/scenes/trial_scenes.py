@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from station.library import Library, LoadLibrary
-from station.scenes import (
+from station.generators.library import Library, LoadLibrary
+from station.scenes.paper_scenes import (
     AreaPlacement,
     PlateStand,
     SceneSpec,

@@ -1,0 +1,9 @@
+"""Candidate placements of an object on a base (an area, or another object when stacking),
+before any scoring. Read in this order:
+
+- `sampling`: `SamplePlacements`, orientations x locations lowered until the object touches.
+- `lowering_kernel`: the compiled (numba) grid lowering and penetration test it uses.
+- `naive_sampling`: the same candidates the way they were first computed, as a test reference.
+- `hanging_placements`: placements with part of the object below what holds it (a mug on a
+  hook, a glass in a stemware slot), for known models.
+"""
