@@ -153,6 +153,23 @@ def StopPerceptionRendering(station: Station, root_context: Context) -> int:
     return removed
 
 
+def SetSensorNoiseSeed(station: Station, root_context: Context, random_seed: int) -> int:
+    """Sets every camera's depth-noise seed in `root_context` as a station built with
+    `random_seed` would have it (CameraNoiseSeed per camera); returns how many cameras have
+    noise."""
+    count = 0
+    for camera in station.camera_names:
+        name = f"depth_noise_{camera}"
+        if not station.diagram.HasSubsystemNamed(name):
+            continue
+        noise = station.diagram.GetSubsystemByName(name)
+        noise.SetSeed(
+            noise.GetMyMutableContextFromRoot(root_context), CameraNoiseSeed(random_seed, camera)
+        )
+        count += 1
+    return count
+
+
 def _process_directives(parser, directives, field_name: str, source: str) -> None:
     from pydrake.multibody.parsing import ModelDirectives
 

@@ -40,7 +40,7 @@ import numpy as np
 from pydrake.common.schema import Transform
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import CameraConfig, CameraInfo, ImageDepth32F
 
 
@@ -276,6 +276,8 @@ class KinectDepthNoise(LeafSystem):
 
     `camera_info` and `depth_range_m` are the depth camera's intrinsics and valid range; `seed`
     with the context's time seeds each frame's noise (see the module docstring for the model).
+    The seed is a numeric parameter of the Context (`SetSeed`), so two Contexts of one diagram
+    can see different noise.
     """
 
     def __init__(
@@ -290,7 +292,7 @@ class KinectDepthNoise(LeafSystem):
         self._camera_info = camera_info
         self._depth_range_m = (float(depth_range_m[0]), float(depth_range_m[1]))
         self._config = config
-        self._seed = int(seed)
+        self._seed = self.DeclareNumericParameter(BasicVector([float(int(seed))]))
         model = AbstractValue.Make(ImageDepth32F(camera_info.width(), camera_info.height()))
         self.DeclareAbstractInputPort(name="depth_image_ideal", model_value=model)
         self.DeclareAbstractOutputPort(
@@ -301,10 +303,18 @@ class KinectDepthNoise(LeafSystem):
             calc=self._CalcNoisyDepth,
         )
 
+    def GetSeed(self, context) -> int:
+        """The noise seed in `context` (this system's own Context)."""
+        return int(context.get_numeric_parameter(self._seed).GetAtIndex(0))
+
+    def SetSeed(self, context, seed: int) -> None:
+        """Sets the noise seed in `context` (this system's own Context); 0 <= seed < 2^53."""
+        context.get_mutable_numeric_parameter(self._seed).SetAtIndex(0, float(int(seed)))
+
     def _CalcNoisyDepth(self, context, output) -> None:
         ideal = self.get_input_port(0).Eval(context)
         frame_us = int(round(context.get_time() * 1e6))
-        rng = np.random.default_rng([self._seed, max(frame_us, 0)])
+        rng = np.random.default_rng([self.GetSeed(context), max(frame_us, 0)])
         noisy = ApplyKinectNoise(
             ideal.data[:, :, 0], self._camera_info, self._depth_range_m, self._config, rng
         )

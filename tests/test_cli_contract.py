@@ -203,7 +203,47 @@ def test_solve_passes_its_seed_or_the_scenarios(monkeypatch, tmp_path):
     with pytest.raises(_StopError):
         main(["solve", "starter", "--scenario-text", "{random_seed: 7}",
               "--json", str(tmp_path / "o.json")])  # fmt: skip
-    assert [kwargs["seed"] for _, kwargs in calls] == [5, 7]
+    assert [args[2].seed for args, _ in calls] == [5, 7]
+
+
+def test_solve_takes_a_pipeline_config_file_and_text_then_its_flags(monkeypatch, tmp_path):
+    calls: list = []
+    monkeypatch.setattr("drake_place.pipeline.planning.PlanScenario", _recorder(calls))
+    config = tmp_path / "config.yaml"
+    config.write_text("solver: exact\ntop_k: 4\nseed: 9\nscorer: {location_spacing_m: 0.05}\n")
+    out = str(tmp_path / "o.json")
+    with pytest.raises(_StopError):
+        main(["solve", "starter", "--config", str(config), "--json", out])
+    with pytest.raises(_StopError):
+        main(["solve", "starter", "--config", str(config), "--config-text", "{top_k: 2}",
+              "--seed", "3", "--json", out])  # fmt: skip
+    first, second = (args[2] for args, _ in calls)
+    assert (first.solver, first.top_k, first.seed) == ("exact", 4, 9)
+    assert first.scorer.location_spacing_m == 0.05
+    assert (second.solver, second.top_k, second.seed) == ("exact", 2, 3)
+    assert not first.allow_unplaced  # solve's own default: whole plans unless asked.
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("{solvr: lp}", "--config-text: not a PipelineConfig: The fields ['solvr'] were unknown"),
+        ("{solver: magic}", "--config-text: solver: 'magic': expected one of lp, exact, bnb"),
+        ("{top_k: 0}", "--config-text: top_k: 0: expected at least 1"),
+    ],
+)
+def test_a_bad_pipeline_config_is_one_line_and_exit_2(tmp_path, capsys, text, message):
+    out = str(tmp_path / "o.json")
+    assert main(["solve", "starter", "--config-text", text, "--json", out]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
+
+
+def test_a_missing_pipeline_config_file_is_named(tmp_path, capsys):
+    missing = tmp_path / "nope.yaml"
+    code = main(["run", "starter", "--config", str(missing), "--json", str(tmp_path / "o.json")])
+    assert code == 2
+    assert f"--config {missing}: no such file" in capsys.readouterr().err
 
 
 def test_place_passes_its_seed_to_clouds_and_sampling(monkeypatch, tmp_path):

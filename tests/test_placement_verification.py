@@ -50,6 +50,20 @@ def test_reachability_solves_the_whole_pick_and_place(checks):
     assert not far.reachable and far.reason
 
 
+def test_a_reseeded_reachability_check_does_not_depend_on_what_came_before(checks):
+    X = _pose(0.3, 0.6, TABLE_TOP_M + 0.002)
+    checks.Reseed(4)
+    first = checks.Reachable("mug_1", X, "table")
+    checks.Reachable("bowl_3", _pose(0.1, 0.5, TABLE_TOP_M + 0.002), "table")  # History.
+    checks.Reseed(4)
+    again = checks.Reachable("mug_1", X, "table")
+    assert (first.reachable, first.grasp, first.reason) == (
+        again.reachable,
+        again.grasp,
+        again.reason,
+    )
+
+
 def test_stability_is_simulated_in_the_static_scene(checks):
     on_table = checks.Stable("mug_1", _pose(0.05, 0.45, TABLE_TOP_M + 0.001))
     assert on_table.stable
@@ -72,6 +86,10 @@ class _ScriptedChecks:
             set(from_below),
         )
         self.calls = []
+        self.seeds = []
+
+    def Reseed(self, seed: int) -> None:
+        self.seeds.append(seed)
 
     def _k(self, X):
         return int(np.argmin(np.abs(np.subtract(self._x, np.asarray(X)[0, 3]))))

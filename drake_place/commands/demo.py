@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from drake_place.commands.pipeline_options import AddConfigArguments, ConfigFromArguments
 from drake_place.io.json_output import CheckWritable, WriteJson
 
 NAME = "demo"
@@ -22,7 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
     parser.add_argument("--model", type=Path, default=None, help="model file (default: shipped)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of noise, sampling, motion")
+    parser.add_argument(
+        "--seed", type=int, default=None, help="seed of noise, sampling, motion (default 0)"
+    )
     parser.add_argument(
         "--max-objects", type=int, default=None, help="place only the first N objects"
     )
@@ -38,6 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the paper's known-model mode: objects registered (ICP) to their models, areas "
         "from the station's models, hanging placements sampled",
     )
+    AddConfigArguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,6 +53,9 @@ def run(args: argparse.Namespace) -> int:
     CheckWritable(args.json, "--json")
     if not args.no_meshcat:
         CheckWritable(args.html, "--html")
+    config = ConfigFromArguments(
+        args, seed=args.seed, known_models=True if args.known_models else None
+    )
     result = RunDemo(
         scenario_name=args.scenario,
         scenario_text=args.scenario_text,
@@ -59,9 +66,8 @@ def run(args: argparse.Namespace) -> int:
         model_path=args.model,
         max_objects=args.max_objects,
         only_objects=None if args.objects is None else args.objects.split(","),
-        seed=args.seed,
+        config=config,
         step=args.step,
-        known_models=args.known_models,
     )
     print(f"demo: {result.scenario} ({result.robot}), {len(result.objects)} objects")
     print(f"  {'object':<18} {'placed on':<18} stable preferred correct")

@@ -7,6 +7,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from drake_place.commands.pipeline_options import AddConfigArguments, ConfigFromArguments
+
 NAME = "experiment"
 HELP = (
     "run the paper's robot experiments in simulation: table3 (single-object robot trials), "
@@ -56,6 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="trials (scenes) run side by side, each in a process of its own (default 1; a "
         "Table VII apartment takes about 10 GB)",
     )
+    AddConfigArguments(parser)
     t3 = parser.add_argument_group("table3")
     t3.add_argument(
         "--cells", type=_list, default=None, help="comma-separated cells (default all 10)"
@@ -183,6 +186,7 @@ def _Table3(args, trials: int, records: Path) -> tuple[list[dict], str]:
         models_dir=args.models_dir,
         grasp_offset_m=args.grasp_offset,
         progress=not args.no_progress,
+        pipeline=ConfigFromArguments(args),
         workers=args.workers,
         run=not args.tabulate_only,
     )
@@ -231,6 +235,7 @@ def _Scenes(args, trials: int, records: Path) -> tuple[list[dict], str]:
         model=args.model,
         execute=args.execute,
         progress=not args.no_progress,
+        pipeline=ConfigFromArguments(args),
         workers=args.workers,
         run=not args.tabulate_only,
     )

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from drake_place.commands.pipeline_options import AddConfigArguments, ConfigFromArguments
+
 NAME = "run"
 HELP = "run a scenario end to end in simulation and record every object's outcome"
 EXAMPLE = "drake-place run starter --trials 2 --seed 0 --json out/run.json --diagram out/run.dot"
@@ -19,13 +21,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--robot", choices=("panda", "polar"), default=None, help="override")
     parser.add_argument("--trials", type=int, default=1, help="trials, seeds S, S+1, ...")
-    parser.add_argument("--seed", type=int, default=0, help="seed of noise, sampling, motion")
+    parser.add_argument(
+        "--seed", type=int, default=None, help="seed of noise, sampling, motion (default 0)"
+    )
     parser.add_argument("--html", type=Path, default=None, help="write the recording (trial 1)")
     parser.add_argument("--json", type=Path, required=True, metavar="OUT", help="output JSON")
     parser.add_argument("--diagram", type=Path, default=None, help="write the Graphviz diagram")
     parser.add_argument("--model", type=Path, default=None, help="model file (default: shipped)")
-    parser.add_argument("--solver", choices=("lp", "exact", "bnb"), default="lp")
-    parser.add_argument("--top-k", type=int, default=10, help="candidates per (object, base)")
+    parser.add_argument("--solver", choices=("lp", "exact", "bnb"), default=None, help="(lp)")
+    parser.add_argument(
+        "--top-k", type=int, default=None, help="candidates per (object, base) (10)"
+    )
     parser.add_argument("--port", type=int, default=None, help="Meshcat port (0: any free)")
     parser.add_argument("--no-meshcat", action="store_true", help="headless")
     parser.add_argument("--step", action="store_true", help="pause after each stage")
@@ -36,10 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the paper's known-model mode: objects registered (ICP) to their models, areas "
         "from the station's models, hanging placements sampled",
     )
+    AddConfigArguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     import copy
+    import dataclasses
 
     from drake_place.errors import UserError
     from drake_place.io.json_output import CheckWritable, WriteJson
@@ -51,8 +59,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise UserError(f"--trials {args.trials}: expected at least 1")
+    if args.top_k is not None and args.top_k < 1:
+        raise UserError(f"--top-k {args.top_k}: expected at least 1")
     for flag, path in (("--json", args.json), ("--html", args.html), ("--diagram", args.diagram)):
         CheckWritable(path, flag)
+    config = ConfigFromArguments(
+        args,
+        seed=args.seed,
+        solver=args.solver,
+        top_k=args.top_k,
+        known_models=True if args.known_models else None,
+    )
 
     def TrialScenario(seed: int):
         """(scenario, source) of one trial: a Table III scene is drawn anew for its seed."""
@@ -61,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
             SwapRobot(scenario, args.robot)
         return scenario, source
 
-    scenario, source = TrialScenario(args.seed)
+    scenario, source = TrialScenario(config.seed)
     model = LoadPlacementModelForUser(args.model)
     use_meshcat = not args.no_meshcat and (args.html is not None or args.step)
     meshcat = StartMeshcat(args.port) if use_meshcat else None
@@ -69,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
     trials = []
     for trial in range(args.trials):
-        seed = args.seed + trial
+        seed = config.seed + trial
         if trial > 0 and args.scenario.startswith(TRIAL_PREFIX):  # Its own start pose.
             trial_scenario, _ = TrialScenario(seed)
         else:
@@ -78,14 +95,11 @@ def run(args: argparse.Namespace) -> int:
         result = RunScenario(
             trial_scenario,
             model,
+            dataclasses.replace(config, seed=seed),
             meshcat=meshcat if trial == 0 else None,
-            solver=args.solver,
-            top_k=args.top_k,
-            seed=seed,
             source=source,
             diagram_file=args.diagram if trial == 0 else None,
             step=StepThrough(meshcat, enabled=args.step) if trial == 0 else None,
-            known_models=args.known_models,
         )
         summary = result.Summary()
         trials.append({"trial": trial, "seed": seed} | summary)

@@ -6,6 +6,8 @@ import argparse
 import logging
 from pathlib import Path
 
+from drake_place.commands.pipeline_options import AddConfigArguments, ConfigFromArguments
+
 NAME = "solve"
 HELP = "perceive a scenario, score every placement and solve the placement program (JSON plan)"
 EXAMPLE = "drake-place solve small_table --solver lp --top-k 10 --json out/plan.json"
@@ -18,11 +20,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--solver",
         choices=("lp", "exact", "bnb"),
-        default="lp",
-        help="lp: LP relaxation + rounding (the paper's); exact: HiGHS; bnb: Drake's B&B",
+        default=None,
+        help="lp (default): LP relaxation + rounding (the paper's); exact: HiGHS; bnb: Drake's B&B",
     )
     parser.add_argument(
-        "--top-k", type=int, default=10, help="candidates kept per (object, base) pair"
+        "--top-k", type=int, default=None, help="candidates kept per (object, base) pair (10)"
     )
     parser.add_argument("--json", type=Path, required=True, metavar="OUT", help="output JSON")
     parser.add_argument("--model", type=Path, default=None, help="model file (default: shipped)")
@@ -36,29 +38,43 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-noise", action="store_true", help="ideal depth, no Kinect noise")
     parser.add_argument("--scenario-text", default="{}", help="inline YAML overriding the scenario")
     parser.add_argument(
-        "--workers", type=int, default=1, help="local processes scoring the objects (default 1)"
+        "--workers", type=int, default=None, help="local processes scoring the objects (default 1)"
     )
     parser.add_argument(
         "--scheduler", default=None, help="a dask scheduler (tcp://HOST:PORT) to score on"
     )
+    AddConfigArguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
     from drake_place.io.json_output import CheckWritable, RunRecord, WriteJson
+    from drake_place.pipeline.config import PipelineConfig
     from drake_place.pipeline.planning import PlanScenario, PlanToJson
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
     from drake_place.visualization.scene_view import LoadUserScenario
     from station.scenario import ScenarioError
 
-    if args.top_k < 1:
+    if args.top_k is not None and args.top_k < 1:
         raise UserError(f"--top-k {args.top_k}: expected at least 1")
-    if args.workers < 1:
+    if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers {args.workers}: expected at least 1")
     CheckWritable(args.json)
     scenario, source = LoadUserScenario(args.scenario, args.scenario_text)
-    # One seed for perception and sampling alike: --seed, else the scenario's.
-    seed = scenario.random_seed if args.seed is None else args.seed
+    # One seed for perception and sampling alike: --seed, else the config's, else the
+    # scenario's. Partial plans only when asked for.
+    config = ConfigFromArguments(
+        args,
+        PipelineConfig(seed=scenario.random_seed, allow_unplaced=False),
+        seed=args.seed,
+        solver=args.solver,
+        top_k=args.top_k,
+        allow_unplaced=True if args.allow_unplaced else None,
+        noise=False if args.no_noise else None,
+        workers=args.workers,
+        scheduler=args.scheduler,
+    )
+    seed = config.seed
     model = LoadPlacementModelForUser(args.model)
     _LOG.info(
         "scenario from %s: %d objects, %d areas; seed %d",
@@ -68,25 +84,14 @@ def run(args: argparse.Namespace) -> int:
         seed,
     )
     try:
-        result = PlanScenario(
-            scenario,
-            model,
-            solver=args.solver,
-            top_k=args.top_k,
-            allow_unplaced=args.allow_unplaced,
-            seed=seed,
-            noise=False if args.no_noise else None,
-            source=source,
-            workers=args.workers,
-            scheduler=args.scheduler,
-        )
+        result = PlanScenario(scenario, model, config, source=source)
     except ScenarioError as e:
         raise UserError(str(e)) from e
     out = PlanToJson(result.plan) | {
         "seconds": result.seconds,
         "seed": seed,
         "not_perceived": list(result.missing),
-        "workers": args.workers,
+        "workers": config.workers,
         "run": RunRecord(),
     }
     _LOG.info("seconds: %s", ", ".join(f"{k} {v:.2f}" for k, v in result.seconds.items()))

@@ -160,8 +160,14 @@ def RunTrial(
     model_path: str,
     *,
     grasp_offset_m: float = DEFAULT_GRASP_OFFSET_M,
+    pipeline=None,
 ) -> dict:
-    """Runs one trial and returns its record (JSON-ready)."""
+    """Runs one trial and returns its record (JSON-ready). `pipeline` (a PipelineConfig, else
+    the defaults) gives the settings; the trial sets its seed, the mode (known models, and
+    stability verification with them) and the grasp offset."""
+    import dataclasses
+
+    from drake_place.pipeline.config import PipelineConfig
     from drake_place.pipeline.run import RunScenario
     from drake_place.scoring.placement_verification import VerificationConfig
     from station.control.controller import MotionSettings
@@ -172,23 +178,27 @@ def RunTrial(
     scenario = LoadScenario(scenario_text=TrialScenarioText(cell, seed))
     known = key.mode == "known"
     start = time.perf_counter()
-    result = RunScenario(
-        scenario,
-        model,
+    pipeline = pipeline or PipelineConfig()
+    config = dataclasses.replace(
+        pipeline,
         seed=seed,
         known_models=known,
-        verify=VerificationConfig(stability=known),
-        motion_settings=MotionSettings(grasp_offset_m=grasp_offset_m),
-        source=f"table3 {key.Id()}",
+        verification=dataclasses.replace(
+            pipeline.verification or VerificationConfig(), stability=known
+        ),
+        motion=dataclasses.replace(
+            pipeline.motion or MotionSettings(), grasp_offset_m=grasp_offset_m
+        ),
     )
+    result = RunScenario(scenario, model, config, source=f"table3 {key.Id()}")
     wall = time.perf_counter() - start
     summary = result.Summary()
     outcome = next(o for o in summary["objects"] if o["name"] == cell.object_asset)
     verdicts = []
-    if result.pipeline is not None and result.pipeline.verifier is not None:
+    if result.verification is not None:
         verdicts = [
             {"candidate": v.candidate, "reachable": v.reachable, "stable": v.stable}
-            for v in result.pipeline.verifier.last_report.verdicts
+            for v in result.verification.verdicts
             if v.object == cell.object_asset
         ]
     candidates = outcome.get("candidates", {})
@@ -214,13 +224,14 @@ def RunTrial(
     }
 
 
-def RunTrialJob(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float) -> dict:
+def RunTrialJob(
+    key: TrialKey, seed: int, model_path: str, grasp_offset_m: float, pipeline=None
+) -> dict:
     """RunTrial with the model read from `model_path` (for a worker process)."""
     from drake_place.learning import LoadPlacementModel
 
-    return RunTrial(
-        key, seed, LoadPlacementModel(model_path), model_path, grasp_offset_m=grasp_offset_m
-    )
+    model = LoadPlacementModel(model_path)
+    return RunTrial(key, seed, model, model_path, grasp_offset_m=grasp_offset_m, pipeline=pipeline)
 
 
 def RecordHead(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float) -> dict:

@@ -10,9 +10,10 @@ the arm (`execute`): one `RunScenario` per task, its objects' outcomes measured 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,7 @@ from drake_place.evaluation.scene_layouts import (
     RubricScore,
 )
 from drake_place.evaluation.trial_workers import RunJobs
+from drake_place.pipeline.config import PipelineConfig
 
 TABLE7_SCENES = ("office_1", "office_2", "office_3", "apt_1", "apt_2")
 LOADING_TASKS = (
@@ -64,6 +66,8 @@ class SceneConfig:
     progress: bool = True
     run: bool = True  # False: tabulate the records as they are.
     workers: int = 1  # Scenes run side by side, each in a process of its own (~10 GB for apt_1).
+    # The pipeline's settings (drake_place.pipeline.config); each trial sets its seed.
+    pipeline: PipelineConfig = field(default_factory=PipelineConfig)
 
 
 def _Id(scene: str, method: str, trial: int, max_objects: int | None, execute: bool) -> str:
@@ -150,7 +154,7 @@ def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
         (
             SceneJob,
             (scene, config.max_objects, config.seed + trial, str(model_path),
-             list(config.methods), config.execute),
+             list(config.methods), config.execute, config.pipeline),
         )
         for scene, trial, _ in jobs
     ]  # fmt: skip
@@ -166,6 +170,7 @@ def SceneJob(
     model_path: str,
     methods: list[str],
     execute: bool,
+    pipeline: PipelineConfig | None = None,
 ) -> dict[str, dict]:
     """One scene's results per method (for a worker process): planned and judged, or executed."""
     from drake_place.learning import LoadPlacementModel
@@ -173,9 +178,10 @@ def SceneJob(
     model = LoadPlacementModel(model_path)
     scenario, source = _Load(scene, max_objects)
     scenario.random_seed = seed
+    pipeline = dataclasses.replace(pipeline or PipelineConfig(), seed=seed)
     if execute:
-        return {"ours": ExecuteScene(scenario, model, seed, source)}
-    return PlanAndJudge(scenario, model, methods, seed, source=source, progress=False)
+        return {"ours": ExecuteScene(scenario, model, source, pipeline)}
+    return PlanAndJudge(scenario, model, methods, pipeline, source=source, progress=False)
 
 
 def _ErrorResult(scenario, error) -> dict:
@@ -193,17 +199,17 @@ def _ErrorResult(scenario, error) -> dict:
     }
 
 
-def ExecuteScene(scenario, model, seed: int, source: str) -> dict:
+def ExecuteScene(scenario, model, source: str, pipeline: PipelineConfig) -> dict:
     """Runs the scene with the arm; the same fields as PlanAndJudge's, from the run's
     outcomes, plus each object's failure class."""
     from drake_place.evaluation.scene_layouts import AreaOfPile
     from drake_place.pipeline.run import RunScenario
 
-    result = RunScenario(scenario, model, seed=seed, source=source)
+    result = RunScenario(scenario, model, pipeline, source=source)
     summary = result.Summary()
     verdicts: dict[str, list] = {}
-    if result.pipeline is not None and result.pipeline.verifier is not None:
-        for v in result.pipeline.verifier.last_report.verdicts:
+    if result.verification is not None:
+        for v in result.verification.verdicts:
             verdicts.setdefault(v.object, []).append({"reachable": v.reachable, "stable": v.stable})
     bases = {o["name"]: o.get("base", "") for o in summary["objects"]}
     area_kinds = dict(scenario.area_kinds)

@@ -263,18 +263,21 @@ def LimitObjects(scenario, max_objects: int | None):
 
 
 def PlanAndJudge(
-    scenario, model, methods: Sequence[str], seed: int, *, source: str, progress: bool = True
+    scenario, model, methods: Sequence[str], pipeline, *, source: str, progress: bool = True
 ) -> dict[str, dict]:
-    """Perceives and scores `scenario` once, then plans it by each method and judges the
+    """Perceives and scores `scenario` once (with the settings of `pipeline`, a
+    PipelineConfig, partial plans allowed), then plans it by each method and judges the
     layouts; per method: objects (judged), stable/correct/preferred %, score, per-area
     scores, unplaced names and seconds."""
+    import dataclasses
+
     from drake_place.pipeline.planning import PlanScenario, SolveRanked
     from station.control.controller import ObjectAssets
 
     start = time.perf_counter()
-    scene = PlanScenario(
-        scenario, model, allow_unplaced=True, seed=seed, source=source, progress=progress
-    )
+    pipeline = dataclasses.replace(pipeline, allow_unplaced=True)
+    seed = pipeline.seed
+    scene = PlanScenario(scenario, model, pipeline, source=source, progress=progress)
     shared_s = time.perf_counter() - start
     out = {}
     for method in methods:

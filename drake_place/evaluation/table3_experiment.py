@@ -32,6 +32,7 @@ from drake_place.evaluation.robot_trials import (
     TrialRecords,
 )
 from drake_place.evaluation.trial_workers import RunJobs
+from drake_place.pipeline.config import PipelineConfig
 
 TITLE = "Table III: single-object robot trials (simulated PANDA, Kinect)"
 
@@ -52,6 +53,9 @@ class Table3Config:
     workers: int = 1  # Trials run side by side, each in a process of its own.
     run: bool = True  # False: tabulate the records as they are.
     notes: list[str] = field(default_factory=list)
+    # The pipeline's settings (drake_place.pipeline.config); each trial sets its seed, mode
+    # and grasp offset.
+    pipeline: PipelineConfig = field(default_factory=PipelineConfig)
 
 
 def _Keys(config: Table3Config) -> list[TrialKey]:
@@ -136,7 +140,10 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
         bar.set_postfix_str(key.Id())
 
     jobs = [
-        (RunTrialJob, (key, config.seed + key.trial, paths[key.Id()], config.grasp_offset_m))
+        (
+            RunTrialJob,
+            (key, config.seed + key.trial, paths[key.Id()], config.grasp_offset_m, config.pipeline),
+        )  # fmt: skip
         for key in todo
     ]
     RunJobs(jobs, config.workers, done)

@@ -205,14 +205,24 @@ def AreaBoundingBox(station, area: str) -> tuple[np.ndarray, np.ndarray]:
     return p.min(axis=0), p.max(axis=0)
 
 
-def SurveyCameras(station, scenario: Scenario) -> dict[str, CameraConfig]:
-    """One Kinect per area of `station` (named `survey_AREA`), looking at the centre of the
+def SurveyCameras(
+    scenario: Scenario, package_xmls: Sequence[Path] = (), source: str = "scenario"
+) -> dict[str, CameraConfig]:
+    """One Kinect per area of `scenario` (named `survey_AREA`), looking at the centre of the
     area's bounding box from the robot's side, SCAN_ELEVATION_DEG above the horizontal, far
-    enough to see the whole box."""
+    enough to see the whole box. Placed from the areas' geometry alone: a plant of the scene's
+    directives, without robot, objects, cameras or renderer."""
+    areas_only = dataclasses.replace(
+        scenario,
+        robot=dataclasses.replace(scenario.robot, kind="none"),
+        objects=[],
+        cameras={},
+    )
+    geometry = MakeStation(areas_only, package_xmls=package_xmls, source=source)
     p_WR = np.asarray(scenario.robot.X_WB.GetDeterministicValue().translation())
     cameras = {}
-    for area in station.area_names:
-        lo, hi = AreaBoundingBox(station, area)
+    for area in geometry.area_names:
+        lo, hi = AreaBoundingBox(geometry, area)
         centre, size = (lo + hi) / 2, float(np.linalg.norm(hi - lo))
         towards = p_WR[:2] - centre[:2]
         towards = towards / np.linalg.norm(towards) if np.linalg.norm(towards) > 1e-6 else [-1.0, 0]
@@ -263,19 +273,9 @@ def PerceiveScenario(
     start = time.perf_counter()
     survey: dict[str, str] = {}
     if survey_areas and scenario.area_kinds:
-        # The survey cameras are placed from the areas' geometry alone: a station of the
-        # scene's directives, without robot, objects or cameras, is enough for that.
-        areas_only = dataclasses.replace(
-            scenario,
-            robot=dataclasses.replace(scenario.robot, kind="none"),
-            objects=[],
-            cameras={},
-        )
-        area_station = MakeStation(areas_only, package_xmls=package_xmls, source=source)
-        cameras = SurveyCameras(area_station, scenario)
-        survey = {name: area for area, name in zip(area_station.area_names, cameras, strict=True)}
+        cameras = SurveyCameras(scenario, package_xmls, source)
+        survey = {name: name.removeprefix("survey_") for name in cameras}
         scenario.cameras = dict(scenario.cameras) | cameras
-        del area_station
     scene = MakeStation(scenario, package_xmls=package_xmls, source=source)
     area_views = [
         StationCameraView(scene.diagram, c, (survey[c],) if c in survey else scene.area_names)

@@ -45,13 +45,12 @@ def RunDemo(
     model_path: Path | None = None,
     max_objects: int | None = None,
     only_objects: list[str] | None = None,
-    seed: int = 0,
+    config=None,
     step: bool = False,
-    solver: str = "lp",
-    known_models: bool = False,
 ) -> DemoResult:
-    """Runs the demo; `on_meshcat_ready(url)` is called as soon as Meshcat listens.
-    `max_objects` keeps the scenario's first objects only (a quick run)."""
+    """Runs the demo with the settings of `config` (a PipelineConfig; default: its defaults);
+    `on_meshcat_ready(url)` is called as soon as Meshcat listens. `max_objects` keeps the
+    scenario's first objects only (a quick run)."""
     from drake_place.errors import UserError
     from drake_place.pipeline.run import RunScenario
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
@@ -72,16 +71,7 @@ def RunDemo(
     if meshcat is not None and on_meshcat_ready is not None:
         on_meshcat_ready(meshcat.web_url())
     stepper = StepThrough(meshcat, enabled=step)
-    result = RunScenario(
-        scenario,
-        model,
-        meshcat=meshcat,
-        solver=solver,
-        seed=seed,
-        source=source,
-        step=stepper,
-        known_models=known_models,
-    )
+    result = RunScenario(scenario, model, config, meshcat=meshcat, source=source, step=stepper)
     timings = dict(result.timings)
     demo = DemoResult(scenario=scenario_name, robot=scenario.robot.kind, timings=timings)
     demo.objects = result.Summary()["objects"]

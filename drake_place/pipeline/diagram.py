@@ -20,6 +20,7 @@ mode); `verify=None` hands the scorer's candidates to the planner unchecked.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -28,18 +29,19 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 
 from drake_place.perception.perceive import SCAN_ELEVATION_DEG, ScanDistance, SurveyCameras
 from drake_place.perception.perception_system import AddPerceptionSystem, StationCameraView
 from drake_place.perception.preprocessing import PreprocessConfig
 from drake_place.perception.segmentation import LabelSegmentMap
+from drake_place.pipeline.config import PipelineConfig
 from drake_place.scoring.placement_scorer import PlacementScorer, ScorerConfig
-from drake_place.scoring.placement_verification import PlacementVerifier, VerificationConfig
+from drake_place.scoring.placement_verification import PlacementVerifier
 from optimization.placement_planner_system import PlacementPlanner
 from optimization.plan import Plan
 from optimization.ranked_placements import RankedPlacements
-from station.builder import MakeStation, Station
+from station.builder import MakeStation, SetSensorNoiseSeed, Station
 from station.control.tasks import PickAndPlaceTask, Placement
 from station.robots import KinectCameraConfig
 from station.scenario import Scenario
@@ -183,23 +185,24 @@ def ObjectScanCameras(scenario: Scenario, num_views: int) -> dict[str, tuple[str
     return cameras
 
 
-# The PlacementVerifier's settings unless told otherwise.
-DEFAULT_VERIFICATION = VerificationConfig()
-
 # Margin (m) kept inside a fixed-base arm's published reach for the placements it is given.
 REACH_MARGIN_M = 0.06
 
 
-def RobotScorerConfig(scenario: Scenario, robot, seed: int = 0) -> ScorerConfig:
-    """The scorer settings for `robot`: a fixed-base arm (PANDA) only gets placements within
-    its reach (a sphere about its shoulder); a mobile one (POLAR) gets every placement."""
-    if robot is None or robot.base is not None:
-        return ScorerConfig(seed=seed)
+def RobotScorerConfig(
+    scenario: Scenario, robot, seed: int = 0, base: ScorerConfig | None = None
+) -> ScorerConfig:
+    """The scorer settings for `robot` (`base`, else the defaults, with `seed`): a fixed-base
+    arm (PANDA) only gets placements within its reach (a sphere about its shoulder) unless
+    `base` sets a workspace; a mobile one (POLAR) gets every placement."""
+    config = dataclasses.replace(base or ScorerConfig(), seed=seed)
+    if robot is None or robot.base is not None or config.workspace_centre_W is not None:
+        return config
     p_WB = scenario.robot.X_WB.GetDeterministicValue().translation()
     shoulder = np.asarray(p_WB) + [0.0, 0.0, robot.arm.dh[0].d]
-    return ScorerConfig(
-        seed=seed,
-        workspace_centre_W=tuple(float(v) for v in shoulder),
+    return dataclasses.replace(
+        config,
+        workspace_centre_W=[float(v) for v in shoulder],
         workspace_radius_m=robot.arm.published_reach_m - REACH_MARGIN_M,
     )
 
@@ -214,42 +217,44 @@ class PipelineDiagram:
     verifier: PlacementVerifier | None
     planner: PlacementPlanner
     controller: object  # station.control.controller.PickAndPlaceController
+    config: PipelineConfig = field(default_factory=PipelineConfig)
     seconds: dict[str, float] = field(default_factory=dict)
+
+    def SetSeed(self, root_context: Context, seed: int) -> None:
+        """Sets, in `root_context` (a Context of `diagram`), the seed of every stage that draws
+        random numbers: the cameras' depth noise (as if the scenario's `random_seed` were
+        `seed`), the sampling, the verification and the motion. Other Contexts of the same
+        diagram keep theirs."""
+        SetSensorNoiseSeed(self.station, root_context, seed)
+        for system in (self.scorer, self.verifier, self.controller):
+            if system is not None and hasattr(system, "SetSeed"):
+                system.SetSeed(system.GetMyMutableContextFromRoot(root_context), seed)
 
 
 def BuildPipeline(
     scenario: Scenario,
     model,
+    config: PipelineConfig | None = None,
     *,
     meshcat: Meshcat | None = None,
-    solver: str = "lp",
-    top_k: int | None = 10,
-    allow_unplaced: bool = True,
-    scorer_config: ScorerConfig | None = None,
-    scan_views: int = 3,
-    alternatives: int = 3,
-    seed: int = 0,
     source: str = "scenario",
     package_xmls: Sequence = (),
-    verify: VerificationConfig | None = DEFAULT_VERIFICATION,
-    known_models: bool = False,
-    motion_settings=None,
 ) -> PipelineDiagram:
-    """Builds the one-diagram pipeline for `scenario` (not modified); `verify` None skips
-    the PlacementVerifier; `known_models` scores the station's models registered to what
-    was perceived (perception.known_models) instead of the perceived clouds;
-    `motion_settings` (station.control.controller.MotionSettings) tune the controller."""
-    from station.control.controller import DEFAULT_MOTION_SETTINGS, PickAndPlaceController
+    """Builds the one-diagram pipeline for `scenario` (not modified) with the settings of
+    `config` (PipelineConfig; its `verification` None skips the PlacementVerifier, its
+    `known_models` scores the station's models registered to what was perceived instead of
+    the perceived clouds). `source` names the scenario in errors."""
+    from station.control.controller import PickAndPlaceController
     from station.control.diagram import ConnectController
 
+    config = config or PipelineConfig()
     seconds = {}
     start = time.perf_counter()
     scenario = copy.deepcopy(scenario)
-    bare = MakeStation(scenario, package_xmls=package_xmls, source=source)
-    survey = SurveyCameras(bare, scenario)
-    scans = ObjectScanCameras(scenario, scan_views)
+    survey = SurveyCameras(scenario, package_xmls=package_xmls, source=source)
+    scans = ObjectScanCameras(scenario, config.scan_views)
     scenario.cameras = (
-        dict(scenario.cameras) | survey | {name: config for name, (_, config) in scans.items()}
+        dict(scenario.cameras) | survey | {name: camera for name, (_, camera) in scans.items()}
     )
     builder = DiagramBuilder()
     station = MakeStation(scenario, meshcat=meshcat, package_xmls=package_xmls, source=source)
@@ -272,31 +277,35 @@ def BuildPipeline(
         builder, station.diagram, views, segment_of_label, PreprocessConfig()
     )
     X_WM = {o.name: o.X_WO.GetDeterministicValue().GetAsMatrix4() for o in scenario.objects}
-    scorer_config = scorer_config or RobotScorerConfig(scenario, robot, seed)
+    scorer_config = RobotScorerConfig(scenario, robot, config.seed, config.scorer)
     known = None
-    if known_models:
+    if config.known_models:
         from drake_place.perception.known_models import KnownModelsOfStation
 
         known = KnownModelsOfStation(station)
     scorer = builder.AddSystem(
-        PlacementScorer(model, scorer_config, X_WM, voxel_m=0.005, known_models=known)
+        PlacementScorer(
+            model, scorer_config, X_WM, voxel_m=config.object_voxel_m, known_models=known
+        )
     )
     scorer.set_name("placement_scorer")
     planner = builder.AddSystem(
-        PlacementPlanner(solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)
+        PlacementPlanner(
+            solver=config.solver, top_k=config.top_k, allow_unplaced=config.allow_unplaced
+        )
     )
     planner.set_name("placement_planner")
     verifier = None
-    if verify is not None:
-        verifier = builder.AddSystem(PlacementVerifier(scenario, verify, seed))
+    if config.verification is not None:
+        verifier = builder.AddSystem(
+            PlacementVerifier(scenario, config.verification, seed=config.seed)
+        )
         verifier.set_name("placement_verifier")
     heights = {name: float(X[2, 3]) for name, X in X_WM.items()}
-    to_tasks = builder.AddSystem(PlanToTasks(alternatives, heights))
+    to_tasks = builder.AddSystem(PlanToTasks(config.alternatives, heights))
     to_tasks.set_name("plan_to_tasks")
     controller = builder.AddSystem(
-        PickAndPlaceController(
-            scenario, [], seed=seed, settings=motion_settings or DEFAULT_MOTION_SETTINGS
-        )
+        PickAndPlaceController(scenario, [], seed=config.seed, settings=config.motion)
     )
     controller.set_name("pick_and_place_controller")
     segments = perception.GetOutputPort("segments")
@@ -320,14 +329,17 @@ def BuildPipeline(
     exported = {
         "plan": planner.GetOutputPort("plan"),
         "ranked_placements": scorer.GetOutputPort("ranked_placements"),
+        "scoring_report": scorer.GetOutputPort("scoring_report"),
         "verified_placements": ranked,
         "tasks": to_tasks.GetOutputPort("tasks"),
         "task_logs": controller.GetOutputPort("task_logs"),
         "segments": perception.GetOutputPort("segments"),
     }
+    if verifier is not None:
+        exported["verification_report"] = verifier.GetOutputPort("verification_report")
     for port_name, port in exported.items():
         builder.ExportOutput(port, port_name)
     diagram = builder.Build()
     diagram.set_name("drake_place_pipeline")
     seconds["build"] = time.perf_counter() - start
-    return PipelineDiagram(diagram, station, scorer, verifier, planner, controller, seconds)
+    return PipelineDiagram(diagram, station, scorer, verifier, planner, controller, config, seconds)

@@ -3,6 +3,7 @@ scorer's output, and the plan as the JSON that `solve`, `place` and `run` write.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -100,41 +101,39 @@ class ScenarioPlan:
 def PlanScenario(
     scenario,
     model,
+    config=None,
     *,
-    solver: str = "lp",
-    top_k: int | None = 10,
-    allow_unplaced: bool = False,
-    seed: int | None = None,
-    noise: bool | None = None,
-    scorer_config=None,
     source: str = "scenario",
     progress: bool = True,
-    workers: int = 1,
-    scheduler: str | None = None,
 ) -> ScenarioPlan:
     """Perceives the scenario's objects and areas with its Kinects, scores every candidate and
-    solves the placement program. Objects are reported by their model frames, whose start poses
-    the scenario gives. `workers` local processes, or the dask cluster at `scheduler`, score
-    the objects in parallel (the same plan)."""
+    solves the placement program, with the settings of `config` (PipelineConfig: solver,
+    top_k, allow_unplaced, seed, noise, scorer, workers, scheduler). Objects are reported by
+    their model frames, whose start poses the scenario gives. `config.workers` local
+    processes, or the dask cluster at `config.scheduler`, score the objects in parallel (the
+    same plan). No robot reach limit: every area is scored."""
     from pydrake.math import RigidTransform
 
     from drake_place.perception.perceive import PerceiveScenario
     from drake_place.perception.preprocessing import VoxelDownsample
     from drake_place.perception.segmentation import AREA, OBJECT
+    from drake_place.pipeline.config import PipelineConfig
     from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig
     from drake_place.scoring.scene_candidates import AreaCloud, ObjectCloud
 
+    config = config or PipelineConfig()
+    seed = config.seed
     seconds: dict[str, float] = {}
     start = time.perf_counter()
     perception = PerceiveScenario(
-        scenario, seed=seed, noise=noise, source=source, progress=progress
+        scenario, seed=seed, noise=config.noise, source=source, progress=progress
     )
     seconds["perception"] = time.perf_counter() - start
     X_WM = {o.name: RigidTransform(o.X_WO.GetDeterministicValue()) for o in scenario.objects}
     # Objects at the training clouds' density (5 mm), which also bounds the scoring time.
     objects = [
         ObjectCloud.FromWorldCloud(
-            s.name, VoxelDownsample(s.cloud, OBJECT_SCORING_VOXEL_M), X_WM[s.name].GetAsMatrix4()
+            s.name, VoxelDownsample(s.cloud, config.object_voxel_m), X_WM[s.name].GetAsMatrix4()
         )
         for s in perception.segments
         if s.kind == OBJECT
@@ -145,14 +144,25 @@ def PlanScenario(
         raise UserError(f"{source}: no object was perceived (missing: {list(perception.missing)})")
     if not areas:
         raise UserError(f"{source}: no placing area was perceived")
-    config = scorer_config or ScorerConfig(seed=0 if seed is None else seed)
+    scorer = dataclasses.replace(config.scorer or ScorerConfig(), seed=seed)
     start = time.perf_counter()
     del perception  # Its images and station are not needed any more.
     scored = ScorePlacements(
-        objects, areas, model, config, progress=progress, workers=workers, scheduler=scheduler
+        objects,
+        areas,
+        model,
+        scorer,
+        progress=progress,
+        workers=config.workers,
+        scheduler=config.scheduler,
     )
     seconds["scoring"] = time.perf_counter() - start
     start = time.perf_counter()
-    plan = SolveRanked(scored.ranked, solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)
+    plan = SolveRanked(
+        scored.ranked,
+        solver=config.solver,
+        top_k=config.top_k,
+        allow_unplaced=config.allow_unplaced,
+    )
     seconds["program"] = time.perf_counter() - start
     return ScenarioPlan(plan, scored.ranked, seconds, missing, tuple(objects))

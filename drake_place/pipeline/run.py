@@ -13,7 +13,8 @@ from pathlib import Path
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from drake_place.pipeline.diagram import DEFAULT_VERIFICATION, BuildPipeline, PipelineDiagram
+from drake_place.pipeline.config import PipelineConfig
+from drake_place.pipeline.diagram import BuildPipeline, PipelineDiagram
 from optimization.plan import Plan
 
 
@@ -29,6 +30,8 @@ class RunResult:
     # Per object: perceived (a segment of its own), its scored direct candidates, and those
     # left after verification (what failure classification needs).
     candidates: dict[str, dict] = field(default_factory=dict)
+    # The PlacementVerifier's report (scoring.placement_verification), None without one.
+    verification: object | None = None
 
     def Summary(self) -> dict:
         """The JSON summary: objects (name, base, stable, preferred, correct, ...), timings."""
@@ -63,43 +66,26 @@ class RunResult:
 def RunScenario(
     scenario,
     model,
+    config: PipelineConfig | None = None,
     *,
     meshcat: Meshcat | None = None,
-    solver: str = "lp",
-    top_k: int | None = 10,
-    seed: int = 0,
-    settle_s: float = 2.0,
-    max_time_per_task_s: float = 60.0,
     source: str = "scenario",
     diagram_file: Path | None = None,
     step=None,
-    known_models: bool = False,
-    verify=DEFAULT_VERIFICATION,
-    motion_settings=None,
 ) -> RunResult:
-    """Perceives, scores, plans and executes `scenario`; returns the plan and the records.
-    With `meshcat` the execution is recorded there. `diagram_file` receives the diagram's
-    Graphviz. `step` (visualization.StepThrough or None) pauses after each stage. With
-    `known_models` the scorer works on the station's models registered to the perceived clouds
-    (the paper's known-model mode; perception.known_models). `verify` (VerificationConfig or
-    None) configures the PlacementVerifier, `motion_settings` the controller."""
+    """Perceives, scores, plans and executes `scenario` with the settings of `config`
+    (PipelineConfig: solver, seed, known-model mode, verification, motion, ...); returns the
+    plan and the records. With `meshcat` the execution is recorded there. `diagram_file`
+    receives the diagram's Graphviz. `step` (visualization.StepThrough or None) pauses after
+    each stage. Timings come from the pipeline's `scoring_report` and `verification_report`
+    output ports."""
     from station.builder import StopPerceptionRendering
     from station.control.placement_outcome import MeasureOutcome
 
+    config = config or PipelineConfig()
     timings: dict[str, float] = {}
     start = time.perf_counter()
-    pipeline = BuildPipeline(
-        scenario,
-        model,
-        meshcat=meshcat,
-        solver=solver,
-        top_k=top_k,
-        seed=seed,
-        source=source,
-        known_models=known_models,
-        verify=verify,
-        motion_settings=motion_settings,
-    )
+    pipeline = BuildPipeline(scenario, model, config, meshcat=meshcat, source=source)
     timings["build_s"] = time.perf_counter() - start
     if diagram_file is not None:
         Path(diagram_file).parent.mkdir(parents=True, exist_ok=True)
@@ -113,9 +99,11 @@ def RunScenario(
     diagram.GetOutputPort("tasks").Eval(context)  # Cached for the TaskLatch's initialisation.
     timings["perceive_score_plan_s"] = time.perf_counter() - start
     candidates = CandidateCounts(diagram, context)
-    timings.update({f"scoring_{k}_s": v for k, v in pipeline.scorer.last_seconds.items()})
-    if pipeline.verifier is not None:
-        timings["verify_s"] = pipeline.verifier.last_report.seconds.get("total", 0.0)
+    scoring = diagram.GetOutputPort("scoring_report").Eval(context)
+    timings.update({f"scoring_{k}_s": v for k, v in scoring.seconds.items()})
+    verification = VerificationReportOf(diagram, context)
+    if verification is not None:
+        timings["verify_s"] = verification.seconds.get("total", 0.0)
     timings["program_s"] = plan.build_seconds + plan.solve_seconds
     if step is not None:
         step.Wait("plan")
@@ -128,10 +116,10 @@ def RunScenario(
     controller_context = pipeline.controller.GetMyContextFromRoot(context)
     # The plan's size bounds the run; the tasks themselves are read from the controller (the
     # ones it took), so that nothing re-evaluates perception once the objects have moved.
-    deadline = max_time_per_task_s * max(1, len(plan.placements)) + 5.0
+    deadline = config.max_time_per_task_s * max(1, len(plan.placements)) + 5.0
     while not pipeline.controller.Finished(controller_context) and context.get_time() < deadline:
         simulator.AdvanceTo(context.get_time() + 0.5)
-    settle_s = max(settle_s, 1.0)
+    settle_s = max(config.settle_s, 1.0)
     simulator.AdvanceTo(context.get_time() + settle_s - 1.0)
     tasks = pipeline.controller.Tasks(controller_context)
     plant = pipeline.station.plant
@@ -150,7 +138,16 @@ def RunScenario(
         meshcat.PublishRecording()
     logs = diagram.GetOutputPort("task_logs").Eval(context)
     records = MeasureOutcome(pipeline, tasks, logs, poses_before, context)
-    return RunResult(plan, records, timings, tuple(plan.unplaced), pipeline, candidates)
+    return RunResult(
+        plan, records, timings, tuple(plan.unplaced), pipeline, candidates, verification
+    )
+
+
+def VerificationReportOf(diagram, context):
+    """The pipeline's `verification_report` in `context` (None without a verifier)."""
+    if not diagram.HasOutputPort("verification_report"):
+        return None
+    return diagram.GetOutputPort("verification_report").Eval(context)
 
 
 def CandidateCounts(diagram, context) -> dict[str, dict]:

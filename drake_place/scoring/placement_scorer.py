@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 from tqdm import tqdm
 
 from drake_place.candidates.sampling import (
@@ -58,14 +58,14 @@ _LOG = logging.getLogger(__name__)
 SEMANTIC_CLIP = 2.0
 
 
-@dataclass(frozen=True)
+@dataclass
 class ScorerConfig:
     """How candidates are sampled and which are kept."""
 
     # Spacing (m) of the locations k over each area (the paper: about one per 10 cm x 10 cm).
     location_spacing_m: float = 0.10
     # Configurations j tried (indices into CubeRotations); None: all 24.
-    configurations: tuple[int, ...] | None = None
+    configurations: list[int] | None = None
     # Candidates kept per (object, area) pair, best first (None: all).
     keep_per_pair: int | None = 200
     # Piles: sample objects on other objects.
@@ -84,7 +84,7 @@ class ScorerConfig:
     # A fixed-base robot's workspace: candidates whose object frame origin, raised by
     # `workspace_lift_m` (where the wrist must get to), is farther than `workspace_radius_m`
     # from `workspace_centre_W` (m, in W) are dropped before scoring. None: no limit.
-    workspace_centre_W: tuple[float, float, float] | None = None
+    workspace_centre_W: list[float] | None = None
     workspace_radius_m: float | None = None
     workspace_lift_m: float = 0.12
     # Also hanging candidates (drake_place.candidates.hanging_placements: a glass upside down in a
@@ -111,6 +111,8 @@ class ScoringResult:
     ranked: RankedPlacements
     seconds: dict[str, float] = field(default_factory=dict)
     num_scored: int = 0  # Candidates whose features were computed.
+    # Known-model mode: each object's registration to its model (perception.known_models).
+    registrations: dict = field(default_factory=dict)
 
 
 def _potentials(model, stability_features: np.ndarray, semantic_features: np.ndarray):
@@ -540,6 +542,16 @@ def TopPlacements(ranked: RankedPlacements, object_name: str, n: int = 5) -> lis
     return out
 
 
+@dataclass
+class ScoringReport:
+    """What one scoring did: the seconds each step took, candidates scored, and (known-model
+    mode) each object's registration to its model (perception.known_models)."""
+
+    seconds: dict[str, float] = field(default_factory=dict)
+    num_scored: int = 0
+    registrations: dict = field(default_factory=dict)
+
+
 class PlacementScorer(LeafSystem):
     """Scores candidate placements of perceived objects on perceived areas (Sec. V, VII).
 
@@ -547,19 +559,26 @@ class PlacementScorer(LeafSystem):
       `object_clouds` (abstract PerceivedScene): segments; those of kind "object" are placed.
       `area_clouds` (abstract PerceivedScene): segments; those of kind "area" are placing areas.
       (Both may be connected to the same perception output.)
-    Output port:
+    Output ports:
       `ranked_placements` (abstract RankedPlacements): the placement problem with every
       candidate's pose and log-potentials (stability, semantic; the total is their sum), for
-      the PlacementPlanner. Cached: recomputed only when the clouds change.
+      the PlacementPlanner.
+      `scoring_report` (abstract ScoringReport): seconds per step, candidates scored, the
+      known-model registrations.
+    Both come from one cache entry whose prerequisites are the two input ports and the
+    parameters: scoring runs once per change of the clouds or of the configuration.
 
-    Constructor: the learnt `model` (drake_place.learning.PlacementModel), a ScorerConfig,
-    optionally `X_WM_start` (object name -> 4x4 pose of its model frame now), so that planned
-    poses are reported for the model frames rather than the clouds' centroid frames, and
-    `voxel_m`, a voxel (m) object clouds are down-sampled to first (the training clouds'
-    density, 5 mm, bounds the scoring time). With `known_models`
+    Parameter: the ScorerConfig (abstract; `SetConfig` / `SetSeed` change it in a Context), so
+    that two Contexts of one diagram score with their own seeds and never share a result.
+
+    Constructor: the learnt `model` (drake_place.learning.PlacementModel), the default
+    ScorerConfig, optionally `X_WM_start` (object name -> 4x4 pose of its model frame now), so
+    that planned poses are reported for the model frames rather than the clouds' centroid
+    frames, and `voxel_m`, a voxel (m) object clouds are down-sampled to first (the training
+    clouds' density, 5 mm, bounds the scoring time). With `known_models`
     (perception.known_models.KnownModels) the paper's known-model mode: objects registered to
     their models and replaced by them, areas by theirs (`known_config`: a KnownModelConfig),
-    hanging placements sampled too; `last_registrations` then holds the registrations.
+    hanging placements sampled too.
     """
 
     def __init__(
@@ -572,47 +591,75 @@ class PlacementScorer(LeafSystem):
         known_config=None,
     ):
         super().__init__()
+        from drake_place.perception.perception_system import PerceivedScene
+
+        # Read-only after construction: the model, the known models and the start poses.
         self._voxel_m = voxel_m
         self._known = known_models
         self._known_config = known_config
-        self.last_registrations: dict = {}
-        from drake_place.perception.perception_system import PerceivedScene
-
         self._model = model
-        self._config = config or ScorerConfig()
         self._X_WM_start = {k: np.asarray(v) for k, v in (X_WM_start or {}).items()}
+        self._config = self.DeclareAbstractParameter(AbstractValue.Make(config or ScorerConfig()))
         self._objects_port = self.DeclareAbstractInputPort(
             name="object_clouds", model_value=AbstractValue.Make(PerceivedScene())
         )
         self._areas_port = self.DeclareAbstractInputPort(
             name="area_clouds", model_value=AbstractValue.Make(PerceivedScene())
         )
+        self._scoring = self.DeclareCacheEntry(
+            description="scoring",
+            value_producer=ValueProducer(
+                allocate=AbstractValue.Make(ScoringResult(RankedPlacements())).Clone,
+                calc=self._CalcScoring,
+            ),
+            prerequisites_of_calc={
+                self._objects_port.ticket(),
+                self._areas_port.ticket(),
+                self.all_parameters_ticket(),
+            },
+        )
+        ticket = {self._scoring.ticket()}
         self.DeclareAbstractOutputPort(
             name="ranked_placements",
             alloc=lambda: AbstractValue.Make(RankedPlacements()),
-            calc=self._CalcRankedPlacements,
+            calc=lambda context, out: out.set_value(self._scoring.Eval(context).ranked),
+            prerequisites_of_calc=ticket,
         )
-        self.last_seconds: dict[str, float] = {}
+        self.DeclareAbstractOutputPort(
+            name="scoring_report",
+            alloc=lambda: AbstractValue.Make(ScoringReport()),
+            calc=lambda context, out: out.set_value(self._Report(context)),
+            prerequisites_of_calc=ticket,
+        )
 
-    def _CalcRankedPlacements(self, context, output) -> None:
+    def GetConfig(self, context) -> ScorerConfig:
+        """The ScorerConfig in `context`."""
+        return context.get_abstract_parameter(self._config).get_value()
+
+    def SetConfig(self, context, config: ScorerConfig) -> None:
+        """Sets the ScorerConfig in `context` (this system's own Context)."""
+        context.get_mutable_abstract_parameter(self._config).set_value(config)
+
+    def SetSeed(self, context, seed: int) -> None:
+        """Sets the sampling seed in `context`."""
+        self.SetConfig(context, dataclasses.replace(self.GetConfig(context), seed=int(seed)))
+
+    def _Report(self, context) -> ScoringReport:
+        result = self._scoring.Eval(context)
+        return ScoringReport(dict(result.seconds), result.num_scored, dict(result.registrations))
+
+    def _CalcScoring(self, context, value) -> None:
+        from drake_place.perception.preprocessing import VoxelDownsample
         from drake_place.perception.segmentation import AREA, OBJECT
 
         object_segments = self._objects_port.Eval(context).segments
         area_segments = self._areas_port.Eval(context).segments
-        from drake_place.perception.preprocessing import VoxelDownsample
-
-        def cloud(segment):
-            return (
-                segment.cloud
-                if not self._voxel_m
-                else VoxelDownsample(segment.cloud, self._voxel_m)
-            )
-
-        config = self._config
+        config = self.GetConfig(context)
+        registrations = {}
         if self._known is not None:
             from drake_place.perception.known_models import KnownClouds
 
-            objects, areas, self.last_registrations = KnownClouds(
+            objects, areas, registrations = KnownClouds(
                 {s.name: s.cloud for s in object_segments if s.kind == OBJECT},
                 [s.name for s in area_segments if s.kind == AREA],
                 self._known,
@@ -621,14 +668,17 @@ class PlacementScorer(LeafSystem):
             config = dataclasses.replace(config, hanging=True)
         else:
             objects = [
-                ObjectCloud.FromWorldCloud(s.name, cloud(s), self._X_WM_start.get(s.name))
+                ObjectCloud.FromWorldCloud(
+                    s.name,
+                    VoxelDownsample(s.cloud, self._voxel_m) if self._voxel_m else s.cloud,
+                    self._X_WM_start.get(s.name),
+                )
                 for s in object_segments
                 if s.kind == OBJECT
             ]
             areas = [AreaCloud(s.name, s.cloud) for s in area_segments if s.kind == AREA]
         if not objects:
-            output.set_value(RankedPlacements())
+            value.set_value(ScoringResult(RankedPlacements(), registrations=registrations))
             return
         result = ScorePlacements(objects, areas, self._model, config)
-        self.last_seconds = result.seconds
-        output.set_value(result.ranked)
+        value.set_value(dataclasses.replace(result, registrations=registrations))

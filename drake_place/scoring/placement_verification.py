@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from optimization.ranked_placements import RankedPlacements
 
 
-@dataclass(frozen=True)
+@dataclass
 class VerificationConfig:
     """How many candidates are kept and checked per (object, area)."""
 
@@ -40,6 +40,8 @@ class VerificationConfig:
     max_checks: int = 6
     stability: bool = True
     reachability: bool = True
+    # Seed of the reachability check's random IK restarts; every verification starts from it.
+    seed: int = 0
 
 
 @dataclass
@@ -89,6 +91,11 @@ class StationChecks:
         self._testers: dict[str, object] = {}
         self._files = {o.name: o.file for o in scenario.objects}
 
+    def Reseed(self, seed: int) -> None:
+        """Restarts the random IK restarts from `seed`, so that a verification depends only on
+        its inputs and not on what was checked before."""
+        self.reach.Reseed(seed)
+
     def Reachable(self, name: str, X_WM: np.ndarray, area: str):
         return self.reach.Check(name, X_WM, area)
 
@@ -134,6 +141,7 @@ def VerifyPlacements(
 ) -> tuple[RankedPlacements, VerificationReport]:
     """The candidates of `ranked` that pass the checks (see the module docstring)."""
     config = config or VerificationConfig()
+    checks.Reseed(config.seed)
     report = VerificationReport()
     problem = ranked.problem
     direct = problem.direct
@@ -216,36 +224,70 @@ class PlacementVerifier(LeafSystem):
 
     Input port:
       `ranked_placements` (abstract RankedPlacements): from the PlacementScorer.
-    Output port:
+    Output ports:
       `verified_placements` (abstract RankedPlacements): the candidates that passed
-      (VerifyPlacements), for the PlacementPlanner. Cached.
+      (VerifyPlacements), for the PlacementPlanner.
+      `verification_report` (abstract VerificationReport): every verdict, the seconds.
+    Both come from one cache entry whose prerequisites are the input port and the parameters.
 
-    Constructor: the scenario (its robot, objects and static models), a VerificationConfig.
-    `last_report` holds the last VerificationReport.
+    Parameter: the VerificationConfig (abstract, its seed included; `SetConfig` / `SetSeed`).
+    The station's checkers (a planning scene, stability simulators) are built on first use and
+    kept: they are scratch, reseeded at every verification, and carry no result between calls.
+
+    Constructor: the scenario (its robot, objects and static models), the default
+    VerificationConfig; `seed`, when given, replaces the config's.
     """
 
-    def __init__(self, scenario, config: VerificationConfig | None = None, seed: int = 0):
+    def __init__(self, scenario, config: VerificationConfig | None = None, seed: int | None = None):
         super().__init__()
         self._scenario = scenario
-        self._config = config or VerificationConfig()
-        self._seed = seed
+        config = config or VerificationConfig()
+        if seed is not None:
+            config = dataclasses.replace(config, seed=int(seed))
         self._checks: StationChecks | None = None
+        self._config = self.DeclareAbstractParameter(AbstractValue.Make(config))
         self._ranked = self.DeclareAbstractInputPort(
             name="ranked_placements", model_value=AbstractValue.Make(RankedPlacements())
         )
+        self._verification = self.DeclareCacheEntry(
+            description="verification",
+            value_producer=ValueProducer(
+                allocate=AbstractValue.Make((RankedPlacements(), VerificationReport())).Clone,
+                calc=self._CalcVerification,
+            ),
+            prerequisites_of_calc={self._ranked.ticket(), self.all_parameters_ticket()},
+        )
+        ticket = {self._verification.ticket()}
         self.DeclareAbstractOutputPort(
             name="verified_placements",
             alloc=lambda: AbstractValue.Make(RankedPlacements()),
-            calc=self._CalcVerified,
+            calc=lambda context, out: out.set_value(self._verification.Eval(context)[0]),
+            prerequisites_of_calc=ticket,
         )
-        self.last_report = VerificationReport()
+        self.DeclareAbstractOutputPort(
+            name="verification_report",
+            alloc=lambda: AbstractValue.Make(VerificationReport()),
+            calc=lambda context, out: out.set_value(self._verification.Eval(context)[1]),
+            prerequisites_of_calc=ticket,
+        )
 
-    def _CalcVerified(self, context, output) -> None:
+    def GetConfig(self, context) -> VerificationConfig:
+        """The VerificationConfig in `context` (this system's own Context)."""
+        return context.get_abstract_parameter(self._config).get_value()
+
+    def SetConfig(self, context, config: VerificationConfig) -> None:
+        """Sets the VerificationConfig in `context` (this system's own Context)."""
+        context.get_mutable_abstract_parameter(self._config).set_value(config)
+
+    def SetSeed(self, context, seed: int) -> None:
+        """Sets the reachability check's seed in `context`."""
+        self.SetConfig(context, dataclasses.replace(self.GetConfig(context), seed=int(seed)))
+
+    def _CalcVerification(self, context, value) -> None:
         ranked = self._ranked.Eval(context)
         if len(ranked.problem.objects) == 0:
-            output.set_value(ranked)
+            value.set_value((ranked, VerificationReport()))
             return
         if self._checks is None:
-            self._checks = StationChecks(self._scenario, self._seed)
-        verified, self.last_report = VerifyPlacements(ranked, self._checks, self._config)
-        output.set_value(verified)
+            self._checks = StationChecks(self._scenario)
+        value.set_value(VerifyPlacements(ranked, self._checks, self.GetConfig(context)))

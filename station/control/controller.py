@@ -71,7 +71,7 @@ from station.generators.library import LoadLibrary, ObjectAsset
 from station.scenario import Scenario
 
 
-@dataclass(frozen=True)
+@dataclass
 class MotionSettings:
     """Timings (s), speeds (m/s) and margins (m) of the motion system."""
 

@@ -69,6 +69,10 @@ class ReachabilityChecker:
         self._z_OG: dict[str, np.ndarray] = {}
         self.checks = 0
 
+    def Reseed(self, seed: int) -> None:
+        """Restarts the random IK restarts' generator from `seed`."""
+        self._rng = np.random.default_rng(seed)
+
     def _Grasps(self, object_name: str, X_goal: RigidTransform) -> list:
         """The object's grasps not from below at X_goal, in the controller's order."""
         asset = self._assets[object_name]
