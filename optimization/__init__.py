@@ -26,7 +26,7 @@ from optimization.placement_program import BuildPlacementProgram, PlacementProgr
 from optimization.plan import PlacedObject, PlacementInfeasibleError, Plan
 from optimization.plan_checker import AssertPlanFeasible, CheckPlan
 from optimization.rounding import RoundingResult, RoundLpSolution
-from optimization.solve_placement import SOLVERS, SolvePlacement
+from optimization.solve_placement import SOLVERS, SolvePlacement, SolveRelaxationClp
 from optimization.special_cases import SolveByMatching, SolveSinglePile
 from optimization.synthetic import MakeApt1Problem, MakeSyntheticProblem
 
@@ -60,6 +60,7 @@ __all__ = [
     "SolveByMatching",
     "SolveMilp",
     "SolvePlacement",
+    "SolveRelaxationClp",
     "SolveSinglePile",
     "StackedCandidate",
     "StackedCandidates",

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from drake_place.candidates.sampling import CubeRotations
+from drake_place.candidates.sampling import CubeRotations, SampleLocations
 from drake_place.cloud import Cloud
 from drake_place.features.semantic_features import FpfhVocabulary, SemanticFeatureExtractor
 from drake_place.features.stability_features import feature_names
@@ -284,3 +284,32 @@ def test_symmetric_configurations_are_scored_once_when_asked():
     assert once.ranked.problem.direct.stability.max() == pytest.approx(
         every.ranked.problem.direct.stability.max()
     )
+
+
+def test_a_partial_view_is_never_lowered_through_its_base():
+    """A box seen from above and one side (its top and front faces only, as a camera sees it
+    standing on a shelf) is a hollow shell: lowered as it is, its open side sinks through the
+    table wherever only the far rim is over the table. With its hidden underside filled in,
+    no candidate puts the real box more than 2 mm into the table."""
+    from drake_place.scoring.scene_candidates import SampleDirect
+
+    size = np.array([0.10, 0.06, 0.14])
+    full = _box_cloud(tuple(size), spacing=0.004)
+    seen = (full.xyz[:, 2] > size[2] / 2 - 1e-6) | (full.xyz[:, 1] < -size[1] / 2 + 1e-6)
+    X_WM = np.eye(4)
+    X_WM[:3, 3] = [0.0, 0.6, 0.3]
+    obj = ObjectCloud.FromWorldCloud("box", full.select(seen).transformed(X_WM), X_WM)
+    table = AreaCloud("table", _table_cloud(z=0.4, spacing=0.005))
+    corners = np.array([[sx, sy, sz, 2.0] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    corners_M = corners * np.r_[size / 2, 0.5]
+    locations = SampleLocations(table.cloud_W, spacing_m=0.04, jitter=False, seed=0)
+    sampled = SampleDirect(obj, table, locations, spacing_m=0.04, seed=0)
+    X_WM_planned = sampled.candidates.X_WO @ obj.X_OM
+    lowest = np.einsum("nij,kj->nki", X_WM_planned, corners_M)[..., 2].min(axis=1)
+    assert len(lowest) > 100
+    assert lowest.min() > 0.4 - 0.002
+    # The shell alone (no hidden underside) does sink through: the test can fail.
+    shell = ObjectCloud(obj.name, obj.cloud_O, obj.X_WO, obj.X_OM, hidden_O=None)
+    sunk = SampleDirect(shell, table, locations, spacing_m=0.04, seed=0)
+    X_sunk = sunk.candidates.X_WO @ obj.X_OM
+    assert np.einsum("nij,kj->nki", X_sunk, corners_M)[..., 2].min() < 0.4 - 0.02

@@ -7,3 +7,22 @@ before any scoring. Read in this order:
 - `hanging_placements`: placements with part of the object below what holds it (a mug on a
   hook, a glass in a stemware slot), for known models.
 """
+
+from drake_place import LazyExports
+
+# Public name -> (module, attribute), imported on first use.
+_EXPORTS = {
+    "CubeRotations": ("drake_place.candidates.sampling", "CubeRotations"),
+    "DistinctConfigurations": ("drake_place.candidates.sampling", "DistinctConfigurations"),
+    "SampleHangingPlacements": (
+        "drake_place.candidates.hanging_placements",
+        "SampleHangingPlacements",
+    ),
+    "NUM_CONFIGURATIONS": ("drake_place.candidates.sampling", "NUM_CONFIGURATIONS"),
+    "SampleLocations": ("drake_place.candidates.sampling", "SampleLocations"),
+    "SamplePlacements": ("drake_place.candidates.sampling", "SamplePlacements"),
+}
+
+__all__ = sorted(_EXPORTS)
+
+__getattr__, __dir__ = LazyExports(__name__, _EXPORTS)

@@ -31,6 +31,8 @@ _LAZY = {
     "SemanticSvm": "drake_place.learning.semantic",
     "SemanticFeatures": "drake_place.learning.semantic_data",
     "ModelFileError": "drake_place.learning.model_file",
+    "CloudSeed": "drake_place.learning.semantic_data",
+    "ModelCloud": "drake_place.learning.semantic_data",
 }
 
 __all__ = [

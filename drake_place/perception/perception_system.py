@@ -66,9 +66,17 @@ def StationCameraView(
 ) -> CameraView:
     """The CameraView of a station's camera `camera`, read from its RgbdSensor."""
     sensor = station_diagram.GetSubsystemByName(f"rgbd_sensor_{camera}")
+    return CameraViewOfSensor(sensor, camera, segments)
+
+
+def CameraViewOfSensor(sensor, name: str, segments: Sequence[str] | None = None) -> CameraView:
+    """The CameraView of any RgbdSensor (e.g. one a user added with `ApplyCameraConfig`), to
+    be read as camera `name`: connect the sensor's color, depth (32F), label and body-pose
+    outputs to the PerceptionSystem's `NAME.color_image`, `NAME.depth_image`,
+    `NAME.label_image` and `NAME.body_pose_in_world`. `segments`: those it contributes to."""
     depth = sensor.default_depth_render_camera()
     return CameraView(
-        name=camera,
+        name=name,
         camera_info=depth.core().intrinsics(),
         X_BD=depth.core().sensor_pose_in_camera_body(),
         depth_range_m=(depth.depth_range().min_depth(), depth.depth_range().max_depth()),

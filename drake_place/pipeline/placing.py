@@ -311,3 +311,63 @@ class _Row:
             "translation": self.translation,
             "quaternion_wxyz": self.quaternion_wxyz,
         }
+
+
+def PlaceObjects(
+    objects: Sequence[str | Path | ObjectCloud],
+    areas: Sequence[str | Path | AreaCloud],
+    model=None,
+    *,
+    X_WA: Sequence[np.ndarray] | None = None,
+    perceive: bool = False,
+    top: int = 5,
+    seed: int = 0,
+    spacing_m: float | None = None,
+    solver: str = "lp",
+    allow_unplaced: bool = False,
+    density_kg_per_m3: float = 800.0,
+    cache_dir: Path | None = None,
+    package_xmls: Sequence[Path] = (),
+    progress: bool = False,
+) -> dict:
+    """Where and how to place `objects` on `areas`: what `drake-place place` computes, as a
+    function. Each object is an ObjectCloud or a file (an SDFormat/URDF model, a mesh, a point
+    cloud); each area an AreaCloud (in W) or a file, welded at its `X_WA` (4x4, default
+    identity). Model files are sampled as perfect clouds, or perceived with the simulated
+    Kinect when `perceive`. `model` is a PlacementModel (default: the shipped one).
+
+    Returns the `place` JSON: "placements" (for one object its `top` placements; for several,
+    the placement program's plan first, rank 1 per object), "seconds", "num_scored", and
+    "plan" for several objects. Poses are of the object's model frame (a cloud's own frame),
+    in W."""
+    import tempfile
+
+    from drake_place.learning.placement_model import DefaultModelPath, LoadPlacementModel
+
+    model = model if model is not None else LoadPlacementModel(DefaultModelPath())
+    given_objects = [o for o in objects if isinstance(o, ObjectCloud)]
+    given_areas = [a for a in areas if isinstance(a, AreaCloud)]
+    object_files = [Path(o) for o in objects if not isinstance(o, ObjectCloud)]
+    area_files = [Path(a) for a in areas if not isinstance(a, AreaCloud)]
+    poses = list(X_WA) if X_WA is not None else []
+    if len(poses) > len(area_files):
+        raise UserError(f"{len(poses)} area poses for {len(area_files)} area files")
+    poses += [np.eye(4)] * (len(area_files) - len(poses))
+    taken = {c.name for c in [*given_objects, *given_areas]}
+    with tempfile.TemporaryDirectory() as folder:
+        cache = Path(cache_dir) if cache_dir is not None else Path(folder)
+        area_items = ResolveUserFiles(area_files, "area", cache, taken, density_kg_per_m3)
+        object_items = ResolveUserFiles(object_files, "object", cache, taken, density_kg_per_m3)
+        clouds = PerceivedClouds if perceive else PerfectClouds
+        made_objects, made_areas = clouds(object_items, area_items, poses, seed, package_xmls)
+    return PlaceClouds(
+        [*given_objects, *made_objects],
+        [*given_areas, *made_areas],
+        model,
+        top=top,
+        seed=seed,
+        spacing_m=spacing_m,
+        solver=solver,
+        allow_unplaced=allow_unplaced,
+        progress=progress,
+    )

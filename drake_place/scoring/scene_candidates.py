@@ -38,18 +38,66 @@ class ObjectCloud:
     cloud_O: Cloud  # Points p_OP (m), centred on their centroid.
     X_WO: np.ndarray = field(default_factory=lambda: np.eye(4))  # Where O is now (start pose).
     X_OM: np.ndarray = field(default_factory=lambda: np.eye(4))  # The model frame M in O.
+    # Perceived objects: points p_OP (m) of the underside the cameras could not see (see
+    # HiddenUnderside), used where the object must not pass through its base (lowering and
+    # the penetration test), not for features. None: the cloud is the whole surface.
+    hidden_O: np.ndarray | None = None
 
     @staticmethod
     def FromWorldCloud(name: str, cloud_W: Cloud, X_WM: np.ndarray | None = None) -> ObjectCloud:
         """An object perceived in W: O is W translated to the cloud's centroid; `X_WM` (the
-        model frame's current pose, when known) gives X_OM, else M = O."""
+        model frame's current pose, when known) gives X_OM, else M = O. Its unseen underside
+        is filled in (HiddenUnderside)."""
         cloud_W.require_valid(f"object '{name}' cloud", min_points=5)
         X_WO = np.eye(4)
         X_WO[:3, 3] = cloud_W.xyz.mean(axis=0)
         X_OW = np.eye(4)
         X_OW[:3, 3] = -X_WO[:3, 3]
         X_OM = np.eye(4) if X_WM is None else X_OW @ np.asarray(X_WM, dtype=np.float64)
-        return ObjectCloud(name, cloud_W.transformed(X_OW), X_WO, X_OM)
+        hidden_O = HiddenUnderside(cloud_W.xyz) - X_WO[:3, 3]
+        return ObjectCloud(name, cloud_W.transformed(X_OW), X_WO, X_OM, hidden_O)
+
+    @property
+    def solid_O(self) -> Cloud:
+        """The cloud with its hidden underside: what must not pass through a base."""
+        if self.hidden_O is None or not len(self.hidden_O):
+            return self.cloud_O
+        return Cloud(np.vstack([self.cloud_O.xyz, self.hidden_O]))
+
+
+# Spacing (m) of the points filling in an object's unseen underside.
+HIDDEN_SPACING_M = 0.005
+
+
+def HiddenUnderside(xyz_W: np.ndarray, spacing_m: float = HIDDEN_SPACING_M) -> np.ndarray:
+    """Points (m, in W) of what cameras above an object cannot see, the object taken to be
+    solid below its visible surface down to where it stood: a bottom face at the cloud's lowest
+    point under every occupied column (`spacing_m` square, vertical), and the side walls from
+    there up to the lowest visible point of each column on the footprint's boundary. Without
+    them a partial view is a hollow shell, and lowering it onto a base can sink it through the
+    base wherever the shell's open side is over the base."""
+    xyz = np.asarray(xyz_W, dtype=np.float64)
+    z0 = float(xyz[:, 2].min())
+    cells = np.floor(xyz[:, :2] / spacing_m).astype(np.int64)
+    cells, inverse = np.unique(cells, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    # Each column's lowest visible point: the walls and the bottom go straight down from it
+    # (its xy lies on the object's surface, where a cell's centre may be half a cell inside).
+    order = np.lexsort((xyz[:, 2], inverse))
+    first = order[np.r_[0, np.flatnonzero(np.diff(inverse[order])) + 1]]
+    lowest = xyz[first, 2]
+    centres = xyz[first, :2]
+    bottom = np.column_stack([centres, np.full(len(cells), z0)])
+    occupied = {tuple(c) for c in cells}
+    steps = ((1, 0), (-1, 0), (0, 1), (0, -1))
+    edge = np.array(
+        [any((c[0] + dx, c[1] + dy) not in occupied for dx, dy in steps) for c in cells]
+    )
+    walls = []
+    for centre, top in zip(centres[edge], lowest[edge], strict=True):
+        z = np.arange(z0 + spacing_m, top, spacing_m)
+        walls.append(np.column_stack([np.tile(centre, (len(z), 1)), z]))
+    return np.vstack([bottom, *walls]) if walls else bottom
 
 
 @dataclass(frozen=True)
@@ -132,7 +180,7 @@ def SampleDirect(
     (sampling.BaseSurface of the area's cloud) saves recomputing it for every object."""
     try:
         candidates = SamplePlacements(
-            obj.cloud_O,
+            obj.solid_O,
             area.cloud_W,
             seed=seed,
             spacing_m=spacing_m,

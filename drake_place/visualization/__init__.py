@@ -39,3 +39,14 @@ __all__ = [
     "StepThrough",
     "WriteOfflineHtml",
 ]
+
+from drake_place import LazyExports  # noqa: E402
+
+# Imported on first use: Meshcat sessions and the scene viewer pull in the station.
+_LAZY = {
+    "StartMeshcat": ("drake_place.visualization.meshcat_session", "StartMeshcat"),
+    "LoadUserScenario": ("drake_place.visualization.scene_view", "LoadUserScenario"),
+    "WriteStaticHtml": ("drake_place.visualization.scene_view", "WriteStaticHtml"),
+}
+__all__ += sorted(_LAZY)
+__getattr__, _ = LazyExports(__name__, _LAZY)
