@@ -31,6 +31,7 @@ acyclic.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -117,9 +118,55 @@ def _float_column(values, name: str, n: int) -> np.ndarray:
     return column
 
 
+class _CandidateColumns:
+    """What direct and stacked candidates share: columns of equal length (integer indices,
+    then the float `stability` and `preference`), checked on construction; the weight; row
+    subsets. Subclasses are frozen dataclasses that name their columns."""
+
+    KIND = ""
+
+    def __post_init__(self) -> None:
+        names = [f.name for f in dataclasses.fields(self)]
+        columns = {n: _int_column(getattr(self, n)) for n in names if n not in _FLOAT_COLUMNS}
+        n = len(columns["object_index"])
+        for name in _FLOAT_COLUMNS:
+            columns[name] = _float_column(getattr(self, name), name, n)
+        for name, column in columns.items():
+            if len(column) != n:
+                raise ValueError(
+                    f"{self.KIND} candidates: field '{name}' has {len(column)} rows, "
+                    f"object_index has {n}"
+                )
+            object.__setattr__(self, name, column)
+
+    def __len__(self) -> int:
+        return len(self.object_index)
+
+    @property
+    def weight(self) -> np.ndarray:
+        """(n,) the objective weight w = stability + preference of each candidate."""
+        return self.stability + self.preference
+
+    def Subset(self, rows: np.ndarray):
+        """Returns the candidates at `rows` (an index or boolean mask)."""
+        return type(self)(**{f.name: getattr(self, f.name)[rows] for f in dataclasses.fields(self)})
+
+    @classmethod
+    def Empty(cls):
+        """No candidates."""
+        z = np.zeros(0, dtype=np.int64)
+        names = [f.name for f in dataclasses.fields(cls) if f.name not in _FLOAT_COLUMNS]
+        return cls(**dict.fromkeys(names, z), stability=np.zeros(0))
+
+
+_FLOAT_COLUMNS = ("stability", "preference")
+
+
 @dataclass(frozen=True, eq=False)
-class DirectCandidates:
+class DirectCandidates(_CandidateColumns):
     """Candidates directly on areas, as columns: row c is one candidate t_ijrk."""
+
+    KIND = "direct"
 
     object_index: np.ndarray  # (n,) i, index into PlacementProblem.objects
     configuration: np.ndarray  # (n,) j, index into that object's configurations
@@ -128,52 +175,12 @@ class DirectCandidates:
     stability: np.ndarray  # (n,) log psi_s difference
     preference: np.ndarray | None = None  # (n,) log psi_p difference; None means zeros
 
-    def __post_init__(self) -> None:
-        columns = {
-            "object_index": _int_column(self.object_index),
-            "configuration": _int_column(self.configuration),
-            "area_index": _int_column(self.area_index),
-            "location": _int_column(self.location),
-        }
-        n = len(columns["object_index"])
-        columns["stability"] = _float_column(self.stability, "stability", n)
-        columns["preference"] = _float_column(self.preference, "preference", n)
-        for name, column in columns.items():
-            if len(column) != n:
-                raise ValueError(
-                    f"direct candidates: field '{name}' has {len(column)} rows, "
-                    f"object_index has {n}"
-                )
-            object.__setattr__(self, name, column)
-
-    def __len__(self) -> int:
-        return len(self.object_index)
-
-    @property
-    def weight(self) -> np.ndarray:
-        """(n,) the objective weight w = stability + preference of each candidate."""
-        return self.stability + self.preference
-
-    def Subset(self, rows: np.ndarray) -> DirectCandidates:
-        """Returns the candidates at `rows` (an index or boolean mask)."""
-        return DirectCandidates(
-            object_index=self.object_index[rows],
-            configuration=self.configuration[rows],
-            area_index=self.area_index[rows],
-            location=self.location[rows],
-            stability=self.stability[rows],
-            preference=self.preference[rows],
-        )
-
-    @staticmethod
-    def Empty() -> DirectCandidates:
-        z = np.zeros(0, dtype=np.int64)
-        return DirectCandidates(z, z, z, z, np.zeros(0))
-
 
 @dataclass(frozen=True, eq=False)
-class StackedCandidates:
+class StackedCandidates(_CandidateColumns):
     """Candidates on top of other objects, as columns: row c is one candidate s_ijrtk."""
+
+    KIND = "stacked"
 
     object_index: np.ndarray  # (n,) i, the object on top
     configuration: np.ndarray  # (n,) j
@@ -182,50 +189,6 @@ class StackedCandidates:
     location: np.ndarray  # (n,) k, location index on r's top
     stability: np.ndarray  # (n,) log psi_s difference
     preference: np.ndarray | None = None  # (n,) log psi_p difference; None means zeros
-
-    def __post_init__(self) -> None:
-        columns = {
-            "object_index": _int_column(self.object_index),
-            "configuration": _int_column(self.configuration),
-            "base_object": _int_column(self.base_object),
-            "base_configuration": _int_column(self.base_configuration),
-            "location": _int_column(self.location),
-        }
-        n = len(columns["object_index"])
-        columns["stability"] = _float_column(self.stability, "stability", n)
-        columns["preference"] = _float_column(self.preference, "preference", n)
-        for name, column in columns.items():
-            if len(column) != n:
-                raise ValueError(
-                    f"stacked candidates: field '{name}' has {len(column)} rows, "
-                    f"object_index has {n}"
-                )
-            object.__setattr__(self, name, column)
-
-    def __len__(self) -> int:
-        return len(self.object_index)
-
-    @property
-    def weight(self) -> np.ndarray:
-        """(n,) the objective weight w = stability + preference of each candidate."""
-        return self.stability + self.preference
-
-    def Subset(self, rows: np.ndarray) -> StackedCandidates:
-        """Returns the candidates at `rows` (an index or boolean mask)."""
-        return StackedCandidates(
-            object_index=self.object_index[rows],
-            configuration=self.configuration[rows],
-            base_object=self.base_object[rows],
-            base_configuration=self.base_configuration[rows],
-            location=self.location[rows],
-            stability=self.stability[rows],
-            preference=self.preference[rows],
-        )
-
-    @staticmethod
-    def Empty() -> StackedCandidates:
-        z = np.zeros(0, dtype=np.int64)
-        return StackedCandidates(z, z, z, z, z, np.zeros(0))
 
 
 @dataclass(frozen=True, eq=False)
