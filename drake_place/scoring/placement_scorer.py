@@ -34,6 +34,7 @@ from drake_place.features.stability_features import (
     StabilityFeatureComputer,
     StabilityParams,
 )
+from drake_place.scoring.config_parameter import ConfigInContext
 from drake_place.scoring.scene_candidates import (
     AreaCloud,
     AreaLocations,
@@ -552,7 +553,7 @@ class ScoringReport:
     registrations: dict = field(default_factory=dict)
 
 
-class PlacementScorer(LeafSystem):
+class PlacementScorer(ConfigInContext, LeafSystem):
     """Scores candidate placements of perceived objects on perceived areas (Sec. V, VII).
 
     Input ports:
@@ -599,7 +600,7 @@ class PlacementScorer(LeafSystem):
         self._known_config = known_config
         self._model = model
         self._X_WM_start = {k: np.asarray(v) for k, v in (X_WM_start or {}).items()}
-        self._config = self.DeclareAbstractParameter(AbstractValue.Make(config or ScorerConfig()))
+        self._DeclareConfig(config or ScorerConfig())
         self._objects_port = self.DeclareAbstractInputPort(
             name="object_clouds", model_value=AbstractValue.Make(PerceivedScene())
         )
@@ -631,18 +632,6 @@ class PlacementScorer(LeafSystem):
             calc=lambda context, out: out.set_value(self._Report(context)),
             prerequisites_of_calc=ticket,
         )
-
-    def GetConfig(self, context) -> ScorerConfig:
-        """The ScorerConfig in `context`."""
-        return context.get_abstract_parameter(self._config).get_value()
-
-    def SetConfig(self, context, config: ScorerConfig) -> None:
-        """Sets the ScorerConfig in `context` (this system's own Context)."""
-        context.get_mutable_abstract_parameter(self._config).set_value(config)
-
-    def SetSeed(self, context, seed: int) -> None:
-        """Sets the sampling seed in `context`."""
-        self.SetConfig(context, dataclasses.replace(self.GetConfig(context), seed=int(seed)))
 
     def _Report(self, context) -> ScoringReport:
         result = self._scoring.Eval(context)

@@ -29,6 +29,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from drake_place.scoring.config_parameter import ConfigInContext
 from optimization.ranked_placements import RankedPlacements
 
 
@@ -219,7 +220,7 @@ def VerifyPlacements(
     return verified, report
 
 
-class PlacementVerifier(LeafSystem):
+class PlacementVerifier(ConfigInContext, LeafSystem):
     """Keeps the scorer's candidates that the robot can reach and that stay put in simulation.
 
     Input port:
@@ -245,7 +246,7 @@ class PlacementVerifier(LeafSystem):
         if seed is not None:
             config = dataclasses.replace(config, seed=int(seed))
         self._checks: StationChecks | None = None
-        self._config = self.DeclareAbstractParameter(AbstractValue.Make(config))
+        self._DeclareConfig(config)
         self._ranked = self.DeclareAbstractInputPort(
             name="ranked_placements", model_value=AbstractValue.Make(RankedPlacements())
         )
@@ -270,18 +271,6 @@ class PlacementVerifier(LeafSystem):
             calc=lambda context, out: out.set_value(self._verification.Eval(context)[1]),
             prerequisites_of_calc=ticket,
         )
-
-    def GetConfig(self, context) -> VerificationConfig:
-        """The VerificationConfig in `context` (this system's own Context)."""
-        return context.get_abstract_parameter(self._config).get_value()
-
-    def SetConfig(self, context, config: VerificationConfig) -> None:
-        """Sets the VerificationConfig in `context` (this system's own Context)."""
-        context.get_mutable_abstract_parameter(self._config).set_value(config)
-
-    def SetSeed(self, context, seed: int) -> None:
-        """Sets the reachability check's seed in `context`."""
-        self.SetConfig(context, dataclasses.replace(self.GetConfig(context), seed=int(seed)))
 
     def _CalcVerification(self, context, value) -> None:
         ranked = self._ranked.Eval(context)
