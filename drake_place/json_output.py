@@ -22,21 +22,56 @@ def AddOptionalJsonArgument(parser, help_text: str) -> None:
 
 def CheckWritable(path: Path | None, what: str = "--json") -> None:
     """Raises UserError (naming `what` and the file) when `path` could not be written: it is a
-    folder, or its nearest existing ancestor is a file or read-only. Commands call this before
-    their long work, so that a typo in an output path fails in a second, not after the run.
-    Creates nothing. None (no output asked for) passes."""
+    folder, or its nearest existing ancestor is a file or cannot take a new file (read-only,
+    or a kernel's folder such as /proc). Commands call this before their long work, so that a
+    typo in an output path fails in a second, not after the run. Leaves nothing behind. None
+    (no output asked for) passes."""
     if path is None or str(path) == STDOUT:
         return
     path = Path(path)
     if path.is_dir():
         raise UserError(f"{what} {path}: is a folder; expected a file name")
+    _CheckCanCreateUnder(path, what)
+
+
+def CheckWritableFolder(path: Path | None, what: str, holds: str = "the output") -> None:
+    """Raises UserError (naming `what` and the folder) when `path` could not be made or written
+    as a folder for `holds`: it is a file, or it (or its nearest existing ancestor) cannot take
+    a new file. As CheckWritable, for commands that write a folder. None passes."""
+    if path is None:
+        return
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"{what} {path}: is a file; expected a folder for {holds}")
+    _CheckCanCreateUnder(path / "file", what, path)
+
+
+def _CheckCanCreateUnder(path: Path, what: str, shown: Path | None = None) -> None:
+    """Raises UserError unless `path`'s nearest existing ancestor is a folder where a file can
+    be created; the message shows `shown` (default `path`)."""
+    shown = path if shown is None else shown
     parent = path.parent
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
     if not parent.is_dir():
-        raise UserError(f"{what} {path}: {parent} is a file, not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise UserError(f"{what} {path}: folder {parent} is not writable")
+        raise UserError(f"{what} {shown}: {parent} is a file, not a folder")
+    if not _CanCreateFileIn(parent):
+        raise UserError(f"{what} {shown}: folder {parent} is not writable")
+
+
+def _CanCreateFileIn(folder: Path) -> bool:
+    """Whether a file can be created in `folder`, found by creating an unnamed temporary one
+    (gone when closed). `os.access` is not enough: it says yes to root even where the kernel
+    refuses every new file (/proc, /sys)."""
+    import tempfile
+
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
 
 
 def WriteJson(path: Path, data: dict | list) -> Path:

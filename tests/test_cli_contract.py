@@ -28,6 +28,7 @@ REPO = Path(__file__).resolve().parents[1]
 MODULES = [importlib.import_module(name) for name in cli.COMMANDS]
 AREAS = REPO / "station/models/areas"
 OBJECTS = REPO / "station/models/objects"
+PEN_CUP = str(AREAS / "pen_holder_cup_1.sdf")
 # Commands that produce a result, and their options that must exist.
 RESULT_COMMANDS = ["scenarios", "scenes", "assets", "perceive", "train", "evaluate", "place",
                    "solve", "demo", "run", "experiment"]  # fmt: skip
@@ -173,6 +174,118 @@ def test_a_bad_output_path_fails_before_the_work(tmp_path, capsys):
     assert "is a folder; expected a file name" in capsys.readouterr().err
 
 
+# An output path that cannot be written fails before any work, whatever the command. As root,
+# os.access says /proc is writable; the kernel refuses every new file there.
+UNWRITABLE = "/proc/drake_place_test/out"
+# The work each command does after checking its outputs; a stand-in raises _StopError.
+WORK = [
+    "drake_place.scenario_listing.ListScenarios",
+    "station.library.LoadLibrary",
+    "drake_place.scene_view.LoadUserScenario",
+    "drake_place.labeling.dataset_build.BuildDataset",
+    "drake_place.labeling.dataset_build.CheckDataset",
+    "drake_place.labeling.perceived_features.DerivePerceivedDataset",
+    "drake_place.demo.RunDemo",
+    "drake_place.perception.perceive.PerceiveScenario",
+    "drake_place.perception.perceive.PerceiveCloudFile",
+    "drake_place.learning.training.ResolveDataset",
+    "drake_place.learning.training.TrainPlacementModel",
+    "drake_place.evaluation.experiments.RunExperiment",
+    "drake_place.evaluation.table3_experiment.RunTable3",
+    "drake_place.scoring.model_loading.LoadPlacementModelForUser",
+    "station.mesh_models.MakeMeshModel",
+    "drake_place.planning.PlanScenario",
+]
+X = "{x}"  # The unwritable path, in each case below.
+OUTPUT_OPTIONS = {
+    "scenarios --json": ["scenarios", "--json", X],
+    "assets --json": ["assets", "--json", X],
+    "scenes --out": ["scenes", "generate", "--kind", "office", "--out", X + ".yaml"],
+    "scenes --json": ["scenes", "generate", "--kind", "office", "--out", "s.yaml", "--json", X],
+    "show --html": ["show", "starter", "--html", X],
+    "dataset build --out": ["dataset", "build", "tiny", "--out", X],
+    "dataset build --json": ["dataset", "build", "tiny", "--out", "d", "--json", X],
+    "dataset check --json": ["dataset", "check", "d", "--json", X],
+    "dataset perceive-features --out": ["dataset", "perceive-features", "d", "--out", X],
+    "dataset perceive-features --json": ["dataset", "perceive-features", "d", "--out", "e",
+                                         "--json", X],
+    "demo --json": ["demo", "--no-meshcat", "--json", X],
+    "demo --html": ["demo", "--html", X],
+    "perceive --out": ["perceive", "starter", "--out", X],
+    "perceive --json": ["perceive", "starter", "--out", "c", "--json", X],
+    "perceive --html": ["perceive", "starter", "--out", "c", "--html", X],
+    "train --out": ["train", "tiny", "--out", X],
+    "train --json": ["train", "tiny", "--out", "m.npz", "--json", X],
+    "evaluate --json": ["evaluate", "table2", "--json", X],
+    "evaluate --markdown": ["evaluate", "table2", "--markdown", X],
+    "evaluate --plots": ["evaluate", "table2", "--plots", X],
+    "place --json": ["place", "--area", PEN_CUP, "--object", "x.obj", "--json", X],
+    "place --cache": ["place", "--area", PEN_CUP, "--object", "x.obj", "--json", "o.json",
+                      "--cache", X],
+    "solve --json": ["solve", "starter", "--json", X],
+    "run --json": ["run", "starter", "--json", X],
+    "run --html": ["run", "starter", "--json", "o.json", "--html", X],
+    "run --diagram": ["run", "starter", "--json", "o.json", "--diagram", X],
+    "experiment --json": ["experiment", "table3", "--json", X, "--markdown", "t.md"],
+    "experiment --markdown": ["experiment", "table3", "--json", "t.json", "--markdown", X],
+    "experiment --records": ["experiment", "table3", "--json", "t.json", "--markdown", "t.md",
+                             "--records", X],
+    "experiment --models-dir": ["experiment", "table3", "--json", "t.json", "--markdown", "t.md",
+                                "--models", "NENO", "--models-dir", X],
+}  # fmt: skip
+
+
+@pytest.fixture
+def no_work(monkeypatch) -> list:
+    """Replaces every command's work (WORK) by a stand-in that records the call and stops."""
+    calls: list = []
+    for target in WORK:
+        monkeypatch.setattr(target, _recorder(calls))
+    return calls
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux's /proc")
+def test_perceive_refuses_an_unwritable_out_before_perceiving(no_work, tmp_path, monkeypatch,
+                                                               capsys):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    assert main(["perceive", "starter", "--out", "/proc/x"]) == 2
+    assert no_work == []  # Neither the scenario loaded nor a camera rendered.
+    err = capsys.readouterr().err
+    assert err == "drake-place: error: --out /proc/x: folder /proc is not writable\n"
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux's /proc")
+@pytest.mark.parametrize("case", OUTPUT_OPTIONS, ids=str)
+def test_every_output_option_is_checked_before_the_work(case, no_work, tmp_path, monkeypatch,
+                                                          capsys):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "d").mkdir()
+    argv = [a.replace(X, UNWRITABLE) for a in OUTPUT_OPTIONS[case]]
+    assert main(argv) == 2
+    assert no_work == []
+    (err,) = capsys.readouterr().err.splitlines()
+    option = case.split()[-1]
+    assert err.startswith(f"drake-place: error: {option} {UNWRITABLE}"), err
+    assert err.endswith("folder /proc is not writable"), err
+
+
+def test_output_folders_that_are_files_are_refused_by_name(no_work, tmp_path, monkeypatch,
+                                                            capsys):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a_file").write_text("")
+    for argv in (
+        ["perceive", "starter", "--out", "a_file"],
+        ["dataset", "build", "tiny", "--out", "a_file"],
+        ["evaluate", "table2", "--plots", "a_file"],
+        ["place", "--area", PEN_CUP, "--object", "x.obj", "--json", "o.json", "--cache", "a_file"],
+    ):
+        assert main(argv) == 2
+        option = argv[argv.index("a_file") - 1]
+        err = capsys.readouterr().err
+        assert err.startswith(f"drake-place: error: {option} a_file: is a file; expected a folder")
+    assert no_work == []
+
+
 # --seed wherever randomness enters, passed through.
 
 
@@ -304,7 +417,6 @@ def _huge_box(path: Path) -> str:
     return path.name
 
 
-PEN_CUP = str(AREAS / "pen_holder_cup_1.sdf")
 USER_ERRORS = {
     "missing_file": (
         ["place", "--area", "nonexistent.sdf", "--object", "x.sdf", "--json", "o.json"],

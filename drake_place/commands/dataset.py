@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
+    from drake_place.json_output import CheckWritable, CheckWritableFolder, WriteJson
     from drake_place.labeling.dataset_build import (
         BuildDataset,
         CheckDataset,
@@ -70,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
 
             if args.workers < 1:
                 raise UserError(f"--workers {args.workers}: expected at least 1")
+            CheckWritableFolder(args.out, "--out", "the derived dataset")
             CheckWritable(args.json)
             summary = DerivePerceivedDataset(args.dir, args.out, workers=args.workers)
             print(json.dumps(summary))
@@ -87,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
             spec = dataclasses.replace(spec, placements_per_pair=args.placements_per_pair)
         if args.workers < 1:
             raise UserError(f"--workers {args.workers}: expected at least 1")
+        CheckWritableFolder(args.out, "--out", "the dataset")
+        CheckWritable(args.json)
         summary = BuildDataset(
             spec, args.out, workers=args.workers, scheduler=args.scheduler, limit=args.limit
         )

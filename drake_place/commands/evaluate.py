@@ -95,15 +95,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from drake_place.json_output import CheckWritable
+    from drake_place.json_output import CheckWritable, CheckWritableFolder
 
     _check_options(args)
     CheckWritable(args.json)
     CheckWritable(args.markdown, "--markdown")
-    if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
-        from drake_place.errors import UserError
-
-        raise UserError(f"--plots {args.plots}: is a file; expected a folder for the PNGs")
+    CheckWritableFolder(args.plots, "--plots", "the PNGs")
     if args.experiment == "features":
         written = _features(args)
     elif args.experiment == "ilp-scale":

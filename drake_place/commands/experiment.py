@@ -162,6 +162,9 @@ def _Table3(args, trials: int, records: Path) -> tuple[list[dict], str]:
             raise UserError(f"{flag} {','.join(values)}: expected some of {','.join(allowed)}")
     dataset = None
     if "NENO" in args.models and not args.tabulate_only:
+        from drake_place.json_output import CheckWritableFolder
+
+        CheckWritableFolder(args.models_dir, "--models-dir", "the NENO models")
         try:
             per_pair = args.placements_per_pair
             if per_pair is None and args.dataset == DEFAULT_DATASET:

@@ -44,7 +44,14 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, WriteJson
+    from drake_place.json_output import CheckWritable, CheckWritableFolder, WriteJson
+
+    if args.views < 1:
+        raise UserError(f"--views {args.views}: expected at least 1 view per object")
+    # The outputs first, before Drake and the renderer load.
+    CheckWritableFolder(args.out, "--out", "the clouds")
+    CheckWritable(args.json)
+    CheckWritable(args.html, "--html")
     from drake_place.perception.perceive import (
         PerceiveCloudFile,
         PerceiveScenario,
@@ -55,12 +62,6 @@ def run(args: argparse.Namespace) -> int:
     from drake_place.scene_view import LoadUserScenario, WriteStaticHtml
     from station.scenario import ScenarioError
 
-    if args.views < 1:
-        raise UserError(f"--views {args.views}: expected at least 1 view per object")
-    if args.out.exists() and not args.out.is_dir():
-        raise UserError(f"--out {args.out}: is a file; expected a folder for the clouds")
-    CheckWritable(args.json)
-    CheckWritable(args.html, "--html")
     if IsCloudFile(args.input):
         perception = PerceiveCloudFile(args.input, seed=args.seed or 0)
     else:

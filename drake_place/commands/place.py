@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from drake_place.errors import UserError
-    from drake_place.json_output import CheckWritable, RunRecord, WriteJson
+    from drake_place.json_output import CheckWritable, CheckWritableFolder, RunRecord, WriteJson
     from drake_place.placing import (
         ParsePose,
         PerceivedClouds,
@@ -87,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         ResolveUserFiles,
     )
     from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from station.mesh_models import IsMeshFile
     from station.parsing import PackageXmlError
 
     if args.top < 1:
@@ -96,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
     if args.spacing is not None and not args.spacing > 0:
         raise UserError(f"--spacing {args.spacing}: expected a positive grid spacing (m)")
     CheckWritable(args.json)
+    if any(IsMeshFile(f) for f in args.area + args.object):
+        CheckWritableFolder(args.cache, "--cache", "the mesh models")
     poses = args.area_pose or []
     if len(poses) > len(args.area):
         raise UserError(f"{len(poses)} --area-pose for {len(args.area)} --area")
