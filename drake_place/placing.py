@@ -1,8 +1,9 @@
 """Placing what users bring: their objects and areas as model files, meshes or point clouds.
 
 - An SDFormat/URDF model is used as it is; a mesh (.obj, .stl, .ply with faces) first becomes a
-  model (station.mesh_models: mass from volume, CoACD convex collision pieces); a point cloud
-  (.ply without faces, .pcd, .npz) is used as its cloud.
+  model (station.mesh_models: mass from volume at a density, or a given mass; a mesh with holes
+  takes its volume from its convex pieces or hull, with a warning; CoACD convex collision
+  pieces); a point cloud (.ply without faces, .pcd, .npz) is used as its cloud.
 - Models are perceived with the simulated Kinect (objects scanned from several views, each area
   from one camera looking at it), or sampled as perfect clouds (`perfect_clouds`).
 - Areas are welded with their model frame at `X_WA` (identity by default); an area cloud's
@@ -53,23 +54,39 @@ def _unique_names(paths: Sequence[Path], taken: set[str]) -> list[str]:
 
 
 def ResolveUserFiles(
-    paths: Sequence[str | Path], what: str, cache_dir: Path, taken: set[str], density: float
+    paths: Sequence[str | Path],
+    what: str,
+    cache_dir: Path,
+    taken: set[str],
+    density: float,
+    masses_kg: Sequence[float] = (),
 ) -> list[UserFile]:
-    """Classifies each file (model, mesh -> model, cloud); raises UserError naming the file and
-    the flag (`what`) when it is missing or of an unknown type."""
+    """Classifies each file (model, mesh -> model, cloud); a mesh's model has `density`
+    (kg/m^3), or the mass (kg) of `masses_kg` given for it (in order of `paths`; fewer masses
+    leave the rest at `density`). Raises UserError naming the file and the flag (`what`) when
+    it is missing, of an unknown type, or a mass is given for a file that is not a mesh."""
     from station.mesh_models import IsMeshFile, MakeMeshModel, MeshModelError
 
     paths = [Path(p) for p in paths]
+    if len(masses_kg) > len(paths):
+        raise UserError(f"{len(masses_kg)} --mass for {len(paths)} {what}")
+    masses = list(masses_kg) + [None] * (len(paths) - len(masses_kg))
     out = []
-    for path, name in zip(paths, _unique_names(paths, taken), strict=True):
+    for path, name, mass in zip(paths, _unique_names(paths, taken), masses, strict=True):
         if not path.is_file():
             raise UserError(f"{what} {path}: file not found")
         suffix = path.suffix.lower()
+        is_mesh = suffix not in MODEL_SUFFIXES and IsMeshFile(path)
+        if mass is not None and not is_mesh:
+            raise UserError(
+                f"--mass {mass}: {what} {path} is not a mesh; --mass sets the mass of mesh files "
+                "(a model file has its own inertia, a cloud none)"
+            )
         if suffix in MODEL_SUFFIXES:
             out.append(UserFile(path, name, "model", path))
-        elif IsMeshFile(path):
+        elif is_mesh:
             try:
-                model = MakeMeshModel(path, cache_dir, density_kg_per_m3=density)
+                model = MakeMeshModel(path, cache_dir, density_kg_per_m3=density, mass_kg=mass)
             except MeshModelError as e:
                 raise UserError(f"{what} {e}") from e
             out.append(UserFile(path, name, "model", model.sdf_path))

@@ -60,3 +60,27 @@ def small_semantic_dataset(tmp_path_factory) -> Path:
     spec_path.write_text(SMALL_SEMANTIC_SPEC)
     BuildDataset(LoadDatasetSpec(str(spec_path)), folder / "dataset", progress=False)
     return folder / "dataset"
+
+
+@pytest.fixture(scope="session")
+def open_box_model(tmp_path_factory):
+    """A mesh with a hole, as users' downloads and scans come: a 10 cm box without its top
+    (model frame at the bottom face), as `open_box.obj`, and its model at 800 kg/m^3 in a cache
+    that later calls reuse (CoACD takes a minute or two). Returns (mesh, mesh file, cache
+    folder, MeshModel)."""
+    import numpy as np
+    import trimesh
+
+    from station.mesh_models import MakeMeshModel
+
+    folder = tmp_path_factory.mktemp("open_box")
+    mesh = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    mesh.apply_translation([0.0, 0.0, 0.05])
+    mesh.update_faces(mesh.face_normals[:, 2] < 0.9)  # No top face.
+    mesh.remove_unreferenced_vertices()
+    assert not mesh.is_watertight
+    path = folder / "open_box.obj"
+    mesh.export(path)
+    model = MakeMeshModel(path, folder / "cache", density_kg_per_m3=800.0)
+    assert np.isfinite(model.mass_kg)
+    return mesh, path, folder / "cache", model

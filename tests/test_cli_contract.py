@@ -403,13 +403,6 @@ def _open_triangle(path: Path) -> str:
     return path.name
 
 
-def _open_box(path: Path) -> str:
-    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
-    box.update_faces(np.arange(len(box.faces) - 2))
-    box.export(path)
-    return path.name
-
-
 def _huge_box(path: Path) -> str:
     box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
     box.apply_translation([0.0, 0.0, 0.5])
@@ -417,6 +410,7 @@ def _huge_box(path: Path) -> str:
     return path.name
 
 
+PLACE_ON_PEN_CUP = ["place", "--area", PEN_CUP, "--json", "o.json", "--object"]
 USER_ERRORS = {
     "missing_file": (
         ["place", "--area", "nonexistent.sdf", "--object", "x.sdf", "--json", "o.json"],
@@ -436,12 +430,7 @@ USER_ERRORS = {
     "single_triangle_mesh": (
         ["place", "--area", PEN_CUP, "--object", "{file}", "--json", "o.json"],
         ("triangle.obj", _open_triangle),
-        ["--object triangle.obj", "not watertight"],
-    ),
-    "open_box_mesh": (
-        ["place", "--area", PEN_CUP, "--object", "{file}", "--json", "o.json"],
-        ("open_box.obj", _open_box),
-        ["--object open_box.obj", "not watertight"],
+        ["--object triangle.obj", "the mesh has no volume", "flat sheet"],
     ),
     "object_that_fits_no_area": (
         ["place", "--area", PEN_CUP, "--object", "{file}", "--perfect-clouds", "--json", "o.json"],
@@ -458,6 +447,26 @@ USER_ERRORS = {
         ["place", "--area", PEN_CUP, "--object", "x.obj", "--density", "-1", "--json", "o.json"],
         None,
         ["--density -1.0", "positive"],
+    ),
+    "mass_not_positive": (
+        ["place", "--area", PEN_CUP, "--object", "x.obj", "--mass", "0", "--json", "o.json"],
+        None,
+        ["--mass 0.0", "expected a positive mass (kg)"],
+    ),
+    "mass_not_finite": (
+        ["place", "--area", PEN_CUP, "--object", "x.obj", "--mass", "inf", "--json", "o.json"],
+        None,
+        ["--mass inf", "expected a positive mass (kg)"],
+    ),
+    "more_masses_than_objects": (
+        [*PLACE_ON_PEN_CUP, "x.obj", "--mass", "1", "--mass", "2"],
+        None,
+        ["2 --mass for 1 --object"],
+    ),
+    "mass_of_a_model_file": (
+        [*PLACE_ON_PEN_CUP, str(OBJECTS / "pen_1.sdf"), "--mass", "0.1"],
+        None,
+        ["--mass 0.1", "pen_1.sdf is not a mesh"],
     ),
 }
 

@@ -56,17 +56,51 @@ def test_place_a_mesh_box_on_a_table_lies_on_it(tmp_path, capsys):
         assert corners[:, 2].min() == pytest.approx(top, abs=0.01)
 
 
-def test_place_refuses_a_mesh_with_a_hole_in_one_line(tmp_path, capsys):
-    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
-    box.update_faces(np.arange(len(box.faces) - 2))
-    box.export(tmp_path / "open.stl")
+def test_place_takes_a_mesh_with_a_hole_warns_and_honours_its_mass(
+    open_box_model, tmp_path, caplog
+):
+    mesh, path, cache, _ = open_box_model
+    out = tmp_path / "place.json"
+    with caplog.at_level("WARNING", logger="station.mesh_models"):
+        code = main(
+            ["place", "--area", _table_file(), "--object", str(path), "--perfect-clouds",
+             "--top", "1", "--mass", "0.3", "--json", str(out), "--cache", str(cache)]
+        )  # fmt: skip
+    assert code == 0
+    (warning,) = [r.getMessage() for r in caplog.records]
+    assert warning.startswith(f"{path}: the mesh is not watertight, so its mass and inertia")
+    assert "CoACD convex pieces" in warning and "mass 0.3 kg as given" in warning
+    (model_file,) = cache.glob("open_box-*/open_box-mass_0.3.sdf")
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from station.parsing import MakeParser
+
+    plant = MultibodyPlant(0.001)
+    MakeParser(plant).AddModels(str(model_file))
+    plant.Finalize()
+    assert plant.GetBodyByName("body").default_mass() == pytest.approx(0.3)
+    (placement,) = json.loads(out.read_text())["placements"]
+    assert placement["object"] == "open_box"
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RigidTransform
+
+    X = RigidTransform(Quaternion(placement["quaternion_wxyz"]), placement["translation"])
+    corners = X.multiply(np.asarray(mesh.vertices).T).T
+    top = LoadLibrary().areas["flat_surface_table_1"].bbox_max[2]
+    assert corners[:, 2].min() == pytest.approx(top, abs=0.01)  # On the table, not in it.
+
+
+def test_place_refuses_a_flat_sheet_in_one_line(tmp_path, capsys):
+    (tmp_path / "sheet.obj").write_text("v 0 0 0\nv 0.1 0 0\nv 0.1 0.1 0\nv 0 0.1 0\nf 1 2 3 4\n")
     code = main(
-        ["place", "--area", _table_file(), "--object", str(tmp_path / "open.stl"),
+        ["place", "--area", _table_file(), "--object", str(tmp_path / "sheet.obj"),
          "--json", str(tmp_path / "x.json"), "--cache", str(tmp_path / "models")]
     )  # fmt: skip
     assert code == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "open.stl" in err and "watertight" in err
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err.startswith(f"drake-place: error: --object {tmp_path / 'sheet.obj'}: the mesh has ")
+    assert "flat sheet" in err
+    assert not (tmp_path / "x.json").exists()
 
 
 def test_place_missing_file_names_it(tmp_path, capsys):

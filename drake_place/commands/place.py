@@ -60,6 +60,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--density", type=float, default=800.0, help="density of mesh objects (kg/m^3)"
     )
     parser.add_argument(
+        "--mass",
+        action="append",
+        type=float,
+        default=None,
+        metavar="KG",
+        help="mass of each mesh --object, in order, instead of its volume x --density (the "
+        "inertia scaled to it); e.g. for a mesh with holes, whose volume is only estimated",
+    )
+    parser.add_argument(
         "--spacing",
         type=float,
         default=None,
@@ -92,8 +101,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.top < 1:
         raise UserError(f"--top {args.top}: expected at least 1")
-    if not args.density > 0:
+    if not (args.density > 0 and np.isfinite(args.density)):
         raise UserError(f"--density {args.density}: expected a positive density (kg/m^3)")
+    masses = args.mass or []
+    for mass in masses:
+        if not (mass > 0 and np.isfinite(mass)):
+            raise UserError(f"--mass {mass}: expected a positive mass (kg)")
+    if len(masses) > len(args.object):
+        raise UserError(f"{len(masses)} --mass for {len(args.object)} --object")
     if args.spacing is not None and not args.spacing > 0:
         raise UserError(f"--spacing {args.spacing}: expected a positive grid spacing (m)")
     CheckWritable(args.json)
@@ -107,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     model = LoadPlacementModelForUser(args.model)
     taken: set[str] = set()
     areas = ResolveUserFiles(args.area, "--area", args.cache, taken, args.density)
-    objects = ResolveUserFiles(args.object, "--object", args.cache, taken, args.density)
+    objects = ResolveUserFiles(args.object, "--object", args.cache, taken, args.density, masses)
     for what, items in (("--area", areas), ("--object", objects)):
         for item in items:
             made = "" if item.model_path in (None, item.path) else f" made into {item.model_path}"

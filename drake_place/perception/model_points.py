@@ -4,7 +4,8 @@ A body's perception geometries (what the renderer draws) are sampled uniformly b
 given spacing, with exact outward normals for primitives (box, cylinder, sphere, capsule) and
 face normals for meshes (through trimesh). Points of one shape that lie inside (or on) another
 shape of the same body are internal faces no camera can see, and are removed: a cup built of a
-base and wall boxes has only its outer and inner skin.
+base and wall boxes has only its outer and inner skin. Sampling a surface needs no closed mesh;
+only that inside test does, so a mesh with holes (users' scans) has no inside and hides nothing.
 """
 
 from __future__ import annotations
@@ -219,7 +220,7 @@ def _inside(shape, p_G: np.ndarray, margin_m: float) -> np.ndarray:
         axis_point = np.column_stack([np.zeros_like(z), np.zeros_like(z), z])
         return np.linalg.norm(p_G - axis_point, axis=1) <= shape.radius() + margin_m
     mesh = _to_trimesh(shape, "mesh")
-    if not mesh.is_watertight:
+    if not mesh.is_watertight:  # Open: no inside to hide points in.
         return np.zeros(len(p_G), dtype=bool)
     return mesh.contains(p_G)
 
