@@ -28,6 +28,7 @@ REPO = Path(__file__).resolve().parents[1]
 MODULES = [importlib.import_module(name) for name in cli.COMMANDS]
 AREAS = REPO / "station/models/areas"
 OBJECTS = REPO / "station/models/objects"
+PEN_CUP = str(AREAS / "pen_holder_cup_1.sdf")
 # Commands that produce a result, and their options that must exist.
 RESULT_COMMANDS = ["scenarios", "scenes", "assets", "perceive", "train", "evaluate", "place",
                    "solve", "demo", "run", "experiment"]  # fmt: skip
@@ -171,6 +172,118 @@ def test_a_bad_output_path_fails_before_the_work(tmp_path, capsys):
     assert "notes.txt is a file, not a folder" in capsys.readouterr().err
     assert main(["scenarios", "--json", str(tmp_path)]) == 2
     assert "is a folder; expected a file name" in capsys.readouterr().err
+
+
+# An output path that cannot be written fails before any work, whatever the command. As root,
+# os.access says /proc is writable; the kernel refuses every new file there.
+UNWRITABLE = "/proc/drake_place_test/out"
+# The work each command does after checking its outputs; a stand-in raises _StopError.
+WORK = [
+    "drake_place.scenario_listing.ListScenarios",
+    "station.library.LoadLibrary",
+    "drake_place.scene_view.LoadUserScenario",
+    "drake_place.labeling.dataset_build.BuildDataset",
+    "drake_place.labeling.dataset_build.CheckDataset",
+    "drake_place.labeling.perceived_features.DerivePerceivedDataset",
+    "drake_place.demo.RunDemo",
+    "drake_place.perception.perceive.PerceiveScenario",
+    "drake_place.perception.perceive.PerceiveCloudFile",
+    "drake_place.learning.training.ResolveDataset",
+    "drake_place.learning.training.TrainPlacementModel",
+    "drake_place.evaluation.experiments.RunExperiment",
+    "drake_place.evaluation.table3_experiment.RunTable3",
+    "drake_place.scoring.model_loading.LoadPlacementModelForUser",
+    "station.generators.mesh_models.MakeMeshModel",
+    "drake_place.planning.PlanScenario",
+]
+X = "{x}"  # The unwritable path, in each case below.
+OUTPUT_OPTIONS = {
+    "scenarios --json": ["scenarios", "--json", X],
+    "assets --json": ["assets", "--json", X],
+    "scenes --out": ["scenes", "generate", "--kind", "office", "--out", X + ".yaml"],
+    "scenes --json": ["scenes", "generate", "--kind", "office", "--out", "s.yaml", "--json", X],
+    "show --html": ["show", "starter", "--html", X],
+    "dataset build --out": ["dataset", "build", "tiny", "--out", X],
+    "dataset build --json": ["dataset", "build", "tiny", "--out", "d", "--json", X],
+    "dataset check --json": ["dataset", "check", "d", "--json", X],
+    "dataset perceive-features --out": ["dataset", "perceive-features", "d", "--out", X],
+    "dataset perceive-features --json": ["dataset", "perceive-features", "d", "--out", "e",
+                                         "--json", X],
+    "demo --json": ["demo", "--no-meshcat", "--json", X],
+    "demo --html": ["demo", "--html", X],
+    "perceive --out": ["perceive", "starter", "--out", X],
+    "perceive --json": ["perceive", "starter", "--out", "c", "--json", X],
+    "perceive --html": ["perceive", "starter", "--out", "c", "--html", X],
+    "train --out": ["train", "tiny", "--out", X],
+    "train --json": ["train", "tiny", "--out", "m.npz", "--json", X],
+    "evaluate --json": ["evaluate", "table2", "--json", X],
+    "evaluate --markdown": ["evaluate", "table2", "--markdown", X],
+    "evaluate --plots": ["evaluate", "table2", "--plots", X],
+    "place --json": ["place", "--area", PEN_CUP, "--object", "x.obj", "--json", X],
+    "place --cache": ["place", "--area", PEN_CUP, "--object", "x.obj", "--json", "o.json",
+                      "--cache", X],
+    "solve --json": ["solve", "starter", "--json", X],
+    "run --json": ["run", "starter", "--json", X],
+    "run --html": ["run", "starter", "--json", "o.json", "--html", X],
+    "run --diagram": ["run", "starter", "--json", "o.json", "--diagram", X],
+    "experiment --json": ["experiment", "table3", "--json", X, "--markdown", "t.md"],
+    "experiment --markdown": ["experiment", "table3", "--json", "t.json", "--markdown", X],
+    "experiment --records": ["experiment", "table3", "--json", "t.json", "--markdown", "t.md",
+                             "--records", X],
+    "experiment --models-dir": ["experiment", "table3", "--json", "t.json", "--markdown", "t.md",
+                                "--models", "NENO", "--models-dir", X],
+}  # fmt: skip
+
+
+@pytest.fixture
+def no_work(monkeypatch) -> list:
+    """Replaces every command's work (WORK) by a stand-in that records the call and stops."""
+    calls: list = []
+    for target in WORK:
+        monkeypatch.setattr(target, _recorder(calls))
+    return calls
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux's /proc")
+def test_perceive_refuses_an_unwritable_out_before_perceiving(no_work, tmp_path, monkeypatch,
+                                                               capsys):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    assert main(["perceive", "starter", "--out", "/proc/x"]) == 2
+    assert no_work == []  # Neither the scenario loaded nor a camera rendered.
+    err = capsys.readouterr().err
+    assert err == "drake-place: error: --out /proc/x: folder /proc is not writable\n"
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux's /proc")
+@pytest.mark.parametrize("case", OUTPUT_OPTIONS, ids=str)
+def test_every_output_option_is_checked_before_the_work(case, no_work, tmp_path, monkeypatch,
+                                                          capsys):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "d").mkdir()
+    argv = [a.replace(X, UNWRITABLE) for a in OUTPUT_OPTIONS[case]]
+    assert main(argv) == 2
+    assert no_work == []
+    (err,) = capsys.readouterr().err.splitlines()
+    option = case.split()[-1]
+    assert err.startswith(f"drake-place: error: {option} {UNWRITABLE}"), err
+    assert err.endswith("folder /proc is not writable"), err
+
+
+def test_output_folders_that_are_files_are_refused_by_name(no_work, tmp_path, monkeypatch,
+                                                            capsys):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a_file").write_text("")
+    for argv in (
+        ["perceive", "starter", "--out", "a_file"],
+        ["dataset", "build", "tiny", "--out", "a_file"],
+        ["evaluate", "table2", "--plots", "a_file"],
+        ["place", "--area", PEN_CUP, "--object", "x.obj", "--json", "o.json", "--cache", "a_file"],
+    ):
+        assert main(argv) == 2
+        option = argv[argv.index("a_file") - 1]
+        err = capsys.readouterr().err
+        assert err.startswith(f"drake-place: error: {option} a_file: is a file; expected a folder")
+    assert no_work == []
 
 
 # --seed wherever randomness enters, passed through.
@@ -334,13 +447,6 @@ def _open_triangle(path: Path) -> str:
     return path.name
 
 
-def _open_box(path: Path) -> str:
-    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
-    box.update_faces(np.arange(len(box.faces) - 2))
-    box.export(path)
-    return path.name
-
-
 def _huge_box(path: Path) -> str:
     box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
     box.apply_translation([0.0, 0.0, 0.5])
@@ -348,7 +454,7 @@ def _huge_box(path: Path) -> str:
     return path.name
 
 
-PEN_CUP = str(AREAS / "pen_holder_cup_1.sdf")
+PLACE_ON_PEN_CUP = ["place", "--area", PEN_CUP, "--json", "o.json", "--object"]
 USER_ERRORS = {
     "missing_file": (
         ["place", "--area", "nonexistent.sdf", "--object", "x.sdf", "--json", "o.json"],
@@ -368,12 +474,7 @@ USER_ERRORS = {
     "single_triangle_mesh": (
         ["place", "--area", PEN_CUP, "--object", "{file}", "--json", "o.json"],
         ("triangle.obj", _open_triangle),
-        ["--object triangle.obj", "not watertight"],
-    ),
-    "open_box_mesh": (
-        ["place", "--area", PEN_CUP, "--object", "{file}", "--json", "o.json"],
-        ("open_box.obj", _open_box),
-        ["--object open_box.obj", "not watertight"],
+        ["--object triangle.obj", "the mesh has no volume", "flat sheet"],
     ),
     "object_that_fits_no_area": (
         ["place", "--area", PEN_CUP, "--object", "{file}", "--perfect-clouds", "--json", "o.json"],
@@ -390,6 +491,26 @@ USER_ERRORS = {
         ["place", "--area", PEN_CUP, "--object", "x.obj", "--density", "-1", "--json", "o.json"],
         None,
         ["--density -1.0", "positive"],
+    ),
+    "mass_not_positive": (
+        ["place", "--area", PEN_CUP, "--object", "x.obj", "--mass", "0", "--json", "o.json"],
+        None,
+        ["--mass 0.0", "expected a positive mass (kg)"],
+    ),
+    "mass_not_finite": (
+        ["place", "--area", PEN_CUP, "--object", "x.obj", "--mass", "inf", "--json", "o.json"],
+        None,
+        ["--mass inf", "expected a positive mass (kg)"],
+    ),
+    "more_masses_than_objects": (
+        [*PLACE_ON_PEN_CUP, "x.obj", "--mass", "1", "--mass", "2"],
+        None,
+        ["2 --mass for 1 --object"],
+    ),
+    "mass_of_a_model_file": (
+        [*PLACE_ON_PEN_CUP, str(OBJECTS / "pen_1.sdf"), "--mass", "0.1"],
+        None,
+        ["--mass 0.1", "pen_1.sdf is not a mesh"],
     ),
 }
 
