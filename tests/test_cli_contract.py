@@ -179,13 +179,13 @@ def test_a_bad_output_path_fails_before_the_work(tmp_path, capsys):
 UNWRITABLE = "/proc/drake_place_test/out"
 # The work each command does after checking its outputs; a stand-in raises _StopError.
 WORK = [
-    "drake_place.scenario_listing.ListScenarios",
-    "station.library.LoadLibrary",
-    "drake_place.scene_view.LoadUserScenario",
+    "drake_place.pipeline.scenario_listing.ListScenarios",
+    "station.generators.library.LoadLibrary",
+    "drake_place.visualization.scene_view.LoadUserScenario",
     "drake_place.labeling.dataset_build.BuildDataset",
     "drake_place.labeling.dataset_build.CheckDataset",
     "drake_place.labeling.perceived_features.DerivePerceivedDataset",
-    "drake_place.demo.RunDemo",
+    "drake_place.pipeline.demo.RunDemo",
     "drake_place.perception.perceive.PerceiveScenario",
     "drake_place.perception.perceive.PerceiveCloudFile",
     "drake_place.learning.training.ResolveDataset",
@@ -194,7 +194,7 @@ WORK = [
     "drake_place.evaluation.table3_experiment.RunTable3",
     "drake_place.scoring.model_loading.LoadPlacementModelForUser",
     "station.generators.mesh_models.MakeMeshModel",
-    "drake_place.planning.PlanScenario",
+    "drake_place.pipeline.planning.PlanScenario",
 ]
 X = "{x}"  # The unwritable path, in each case below.
 OUTPUT_OPTIONS = {
