@@ -5,7 +5,12 @@ before any scoring. Read in this order:
 - `lowering_kernel`: the compiled (numba) grid lowering and penetration test it uses.
 - `naive_sampling`: the same candidates the way they were first computed, as a test reference.
 - `hanging_placements`: placements with part of the object below what holds it (a mug on a
-  hook, a glass in a stemware slot), for known models.
+  hook, a glass in a stemware slot), for known models (`SampleHangingPlacements`), from:
+  - `base_overhangs`: where the base can hold something (its overhangs and their tops).
+  - `voxel_solids`: the solids of the oriented clouds on voxel grids.
+  - `object_seats`: what the object can hang by (its seats), per configuration.
+  - `layer_correlation`: the FFT correlation of voxel layers over all XY shifts.
+  - `hanging_search`: the valid shifts of one configuration and the checks of each candidate.
 """
 
 from drake_place import LazyExports
