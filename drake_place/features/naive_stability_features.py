@@ -14,7 +14,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from drake_place.cloud import Cloud
-from drake_place.features.stability_features import (
+from drake_place.features.stability_definitions import (
     CagingZones,
     ColumnIndex,
     ContactCount,
@@ -28,8 +28,8 @@ from drake_place.features.stability_features import (
     RequireObjectCloud,
     RequirePoses,
     SignedDistanceToHull,
-    StabilityParams,
 )
+from drake_place.features.stability_features import StabilityParams
 
 
 def NaiveStabilityFeatures(
