@@ -19,7 +19,8 @@ from station.generators import area_models, object_models
 from station.generators.library import MODELS_DIR, LoadLibrary, LoadPreferences, generated_files
 from station.parsing import MakeParser
 from station.scenario import LoadScenario
-from station.scenes.paper_scenes import SCENARIOS_DIR, SCENES, scenario_text
+from station.scenes.paper_scenes import SCENARIOS_DIR, SCENES
+from station.scenes.scene_specs import scenario_text
 
 PAPER_AREA_KINDS = {
     "dish_rack",

@@ -17,17 +17,15 @@ from drake_place.evaluation.scene_experiments import _Load
 from drake_place.visualization.scene_view import HoldRobot
 from station.builder import MakeStation
 from station.generators.library import LoadLibrary
-from station.scenes.paper_scenes import AreaPlacement, SceneSpec, _check_layout, _draw_objects
+from station.scenes.polar_reach import STANDOFF_M, CheckReach, WorldFootprints
 from station.scenes.random_scenes import (
-    RECIPES,
     SCENE_KINDS,
-    STANDOFF_M,
-    CheckReach,
     GeneratedSceneText,
     GenerateScene,
     SceneGenerationError,
-    WorldFootprints,
 )
+from station.scenes.scene_recipes import RECIPES
+from station.scenes.scene_specs import AreaPlacement, SceneSpec, _check_layout, _draw_objects
 
 # Seeds the shipped scenes never used (they use 0) and the generator was not tuned on.
 SEEDS = range(1000, 1008)

@@ -1,16 +1,17 @@
 """Random scenes composed from the libraries: `drake-place scenes generate --seed S --kind K`.
 
-A generated scene is a `SceneSpec` (station/scenes/paper_scenes.py), written by the same
+A generated scene is a `SceneSpec` (station/scenes/scene_specs.py), written by the same
 `scenario_text` as the shipped ones, so it loads, builds and runs wherever a shipped scenario
 does. The same (kind, seed) gives the same file, byte for byte. Lengths in m, angles in
 degrees, in the world's x-y plane (z up).
 
 Layout, as the shipped room scenes (`apt_1`, `office_1`, `kitchen`) arrange theirs:
 - POLAR (the WAM on its mobile base) starts at the origin, in a square room [-R, R]^2 (R: the
-  kind's `room_half_size_m`; no walls are modelled, as in the shipped scenes).
+  kind's `room_half_size_m`, station/scenes/scene_recipes.py; no walls are modelled, as in the
+  shipped scenes).
 - The objects start on staging tables (STAGING_ASSET), as many as they need (shelf-packed by
-  `scenes._pack`), in seeded ones of the four STAGING_SLOTS: on a ring around the robot, with
-  corridors between them and a clear strip ACCESS_M wide around each.
+  `scene_specs._pack`), in seeded ones of the four STAGING_SLOTS: on a ring around the robot,
+  with corridors between them and a clear strip ACCESS_M wide around each.
 - "wall" areas (shelves, fridge, cabinet, couch, counter, sink, hooks, ...) stand with their back
   to a side of the room and their front (FRONT_DEG, in the model frame) facing into it, with a
   strip ACCESS_M deep in front of them where nothing else stands; "free" ones (a dining table, a
@@ -18,40 +19,47 @@ Layout, as the shipped room scenes (`apt_1`, `office_1`, `kitchen`) arrange thei
   it (to the nearest 90 degrees); the floor patch lies in a
   corner; racks, holders and organisers ("on NAME") stand at the front edge of that table's or
   counter's top (its `surface` frame), where the arm reaches them.
-- Valid when `scenes._check_layout` finds no floor footprints overlapping and `CheckReach` finds
-  every area and staging table within POLAR's reach: a base position (its chassis' turning
-  circle clear of every footprint and inside the room) connected to the start by free floor
-  within STANDOFF_M of it (the farthest stand-off `station.control.base_placement` tries).
+- Valid when `scene_specs._check_layout` finds no floor footprints overlapping and
+  `polar_reach.CheckReach` finds every area and staging table within POLAR's reach: a base
+  position (its chassis' turning circle clear of every footprint and inside the room) connected
+  to the start by free floor within STANDOFF_M of it (the farthest stand-off
+  `station.control.base_placement` tries).
 
 Objects: `object_count` of them (20..50), of the kind's categories (`category_weights`) that have
 an area graded good (2) or best (3) in the scene (station/preferences.yaml); a category whose
 best area there is only good is drawn half as often. The instances of each category are drawn by
-`scenes._draw_objects` with the scene's seed, like the shipped scenes'.
+`scene_specs._draw_objects` with the scene's seed, like the shipped scenes'.
 """
 
 from __future__ import annotations
 
 import math
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from station.generators.library import Library, LoadLibrary
-from station.scenes.paper_scenes import (
+from station.scenes.polar_reach import (
+    CHASSIS_RADIUS_M,
+    Box,
+    CheckReach,
+    WorldFootprints,
+    _Footprint,
+    _Traversable,
+    _Unreachable,
+)
+from station.scenes.scene_recipes import RECIPES, AreaRecipe, SceneRecipe
+from station.scenes.scene_specs import (
     AreaPlacement,
     SceneSpec,
     _check_layout,
     _draw_objects,
-    _footprint,
     _pack,
     _piles,
     scenario_text,
 )
-
-# A footprint in the world's x-y plane: (xmin, xmax, ymin, ymax), m.
-Box = tuple[float, float, float, float]
 
 STAGING_ASSET = "flat_surface_table_1"
 STAGING_RING_M = 1.9  # Distance of a staging table's centre from the robot's start.
@@ -63,18 +71,10 @@ STAGING_SLOTS: tuple[tuple[float, float, float], ...] = (
     (-STAGING_RING_M, 0.0, -90.0),
     (0.0, -STAGING_RING_M, 0.0),
 )
-# POLAR's chassis (0.6 x 0.5 m, station/robot_models.omni_base_sdf): the radius of the circle it
-# sweeps turning on the spot, plus 1 cm.
-CHASSIS_RADIUS_M = math.hypot(0.3, 0.25) + 0.01
-# The farthest stand-off (base centre to target, horizontally) that POLAR's base placement tries:
-# max(station.control.base_placement.STANDOFFS_M) (a test checks they agree; importing it here
-# would load pydrake for the command line's sake).
-STANDOFF_M = 0.8
 ACCESS_M = 2 * CHASSIS_RADIUS_M + 0.05  # Clear strip in front of a wall area, around a table.
-GAP_M = 0.05  # Least gap between two footprints (scenes._check_layout asks for 0.03).
+GAP_M = 0.05  # Least gap between two footprints (scene_specs._check_layout asks for 0.03).
 WALL_GAP_M = 0.02  # Between a wall area's back and the room's side.
 SURFACE_MARGIN_M = 0.03  # Between an area standing on a top and the top's edge, or another.
-GRID_M = 0.05  # Cell of CheckReach's floor grid.
 MAX_LAYOUTS = 40  # Layouts tried (each with the areas drawn afresh) before giving up.
 MAX_PROPOSALS = 150  # Poses tried for one area in one layout.
 
@@ -88,141 +88,6 @@ SURFACE_YAW_DEG = {"stemware_holder": -90.0}
 # The side of the room a wall area backs onto -> the direction (deg) of its front, into the room.
 WALL_INWARD_DEG = {"+x": 180.0, "+y": -90.0, "-x": 0.0, "-y": 90.0}
 
-
-@dataclass(frozen=True)
-class AreaRecipe:
-    """An area a kind of scene may have: instance `name` of a library area of `kind` (of one of
-    `designs`; any when empty), present with probability `chance`, standing `where`: "wall",
-    "free", "corner" (the floor patch) or "on NAME" (on area NAME's top; only when NAME is)."""
-
-    name: str
-    kind: str
-    chance: float = 1.0
-    where: str = "wall"
-    designs: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class SceneRecipe:
-    """What a kind of scene holds: its room's half size (m), its areas, the relative frequency of
-    each object category, and the range of its object count."""
-
-    room_half_size_m: float
-    areas: tuple[AreaRecipe, ...]
-    category_weights: Mapping[str, float]
-    object_count: tuple[int, int]
-
-
-RECIPES: dict[str, SceneRecipe] = {
-    # The Table VII offices (office_1..3): a desk with a pen holder, shelves, a bin, a whiteboard.
-    "office": SceneRecipe(
-        room_half_size_m=3.2,
-        areas=(
-            AreaRecipe("desk", "flat_surface", 1.0, "free", ("desk",)),
-            AreaRecipe("pen_holder", "pen_holder", 1.0, "on desk"),
-            AreaRecipe("bookshelf", "bookshelf", 1.0),
-            AreaRecipe("bookshelf_2", "bookshelf", 0.3),
-            AreaRecipe("cabinet", "cabinet", 0.7),
-            AreaRecipe("drawer", "drawer", 0.5),
-            AreaRecipe("whiteboard", "whiteboard", 0.6),
-            AreaRecipe("recycle_bin", "recycle_bin", 0.7, "free"),
-            AreaRecipe("floor", "floor", 0.4, "corner"),
-            AreaRecipe("table", "flat_surface", 0.3, "free", ("table",)),
-            AreaRecipe("hooks", "hook", 0.2),
-        ),
-        category_weights={
-            "book": 5,
-            "pen": 4,
-            "mug": 2,
-            "cup": 2,
-            "box": 2,
-            "bottle": 1.5,
-            "can": 1,
-            "disc": 2,
-            "toy": 1.5,
-            "tuning_fork": 1,
-            "candy_cane": 1,
-            "spoon": 1,
-            "shoe": 1,
-        },  # fmt: skip
-        object_count=(20, 35),
-    ),
-    # The Table VII apartments (apt_1, apt_2): a kitchen corner, a living room, a closet.
-    "apartment": SceneRecipe(
-        room_half_size_m=3.8,
-        areas=(
-            AreaRecipe("floor", "floor", 1.0, "corner"),
-            AreaRecipe("counter", "flat_surface", 1.0, "wall", ("counter",)),
-            AreaRecipe("dish_rack", "dish_rack", 1.0, "on counter"),
-            AreaRecipe("stemware_holder", "stemware_holder", 0.7, "on counter"),
-            AreaRecipe("utensil_organizer", "utensil_organizer", 0.4, "on counter"),
-            AreaRecipe("sink", "sink", 0.8),
-            AreaRecipe("fridge", "fridge", 1.0),
-            AreaRecipe("cabinet", "cabinet", 0.9),
-            AreaRecipe("bookshelf", "bookshelf", 1.0),
-            AreaRecipe("couch", "couch", 1.0),
-            AreaRecipe("closet", "hanging_rod", 1.0),
-            AreaRecipe("hooks", "hook", 0.6),
-            AreaRecipe("drawer", "drawer", 0.3),
-            AreaRecipe("desk", "flat_surface", 0.3, "wall", ("desk",)),
-            AreaRecipe("pen_holder", "pen_holder", 1.0, "on desk"),
-            AreaRecipe("table", "flat_surface", 0.8, "free", ("table",)),
-            AreaRecipe("recycle_bin", "recycle_bin", 0.8, "free"),
-        ),
-        category_weights={
-            "plate": 4,
-            "bowl": 3,
-            "mug": 3,
-            "martini_glass": 2,
-            "cup": 3,
-            "spoon": 2,
-            "book": 5,
-            "bottle": 3,
-            "can": 2,
-            "fruit": 2,
-            "box": 3,
-            "hanger": 3,
-            "shoe": 4,
-            "toy": 4,
-            "pen": 3,
-            "candy_cane": 2,
-            "disc": 3,
-            "tuning_fork": 1,
-        },  # fmt: skip
-        object_count=(30, 50),
-    ),
-    # The paper's kitchen (Fig. 1): a counter with racks and holders, a sink, a fridge, cabinets.
-    "kitchen": SceneRecipe(
-        room_half_size_m=3.0,
-        areas=(
-            AreaRecipe("counter", "flat_surface", 1.0, "wall", ("counter",)),
-            AreaRecipe("dish_rack", "dish_rack", 1.0, "on counter"),
-            AreaRecipe("stemware_holder", "stemware_holder", 0.8, "on counter"),
-            AreaRecipe("utensil_organizer", "utensil_organizer", 0.7, "on counter"),
-            AreaRecipe("sink", "sink", 1.0),
-            AreaRecipe("fridge", "fridge", 1.0),
-            AreaRecipe("cabinet", "cabinet", 1.0),
-            AreaRecipe("cabinet_2", "cabinet", 0.3),
-            AreaRecipe("drawer", "drawer", 0.5),
-            AreaRecipe("hooks", "hook", 0.4),
-            AreaRecipe("table", "flat_surface", 0.6, "free", ("table",)),
-            AreaRecipe("recycle_bin", "recycle_bin", 0.5, "free"),
-        ),
-        category_weights={
-            "plate": 4,
-            "bowl": 3,
-            "mug": 3,
-            "martini_glass": 2,
-            "cup": 3,
-            "spoon": 3,
-            "bottle": 2,
-            "can": 2,
-            "fruit": 2,
-            "box": 1,
-        },  # fmt: skip
-        object_count=(20, 35),
-    ),
-}
 SCENE_KINDS: tuple[str, ...] = tuple(RECIPES)
 
 
@@ -242,7 +107,7 @@ class _Placed:
 
 
 def _Overlap(a: Box, b: Box, margin: float = 0.0) -> bool:
-    """Whether boxes a and b come closer than `margin` (m), as scenes._check_layout judges."""
+    """Whether boxes a and b come closer than `margin` (m), as scene_specs._check_layout judges."""
     return (
         a[0] < b[1] + margin
         and b[0] < a[1] + margin
@@ -255,101 +120,6 @@ def _WrapDeg(angle: float) -> float:
     """`angle` (deg) in (-180, 180]."""
     wrapped = (angle + 180.0) % 360.0 - 180.0
     return 180.0 if wrapped == -180.0 else wrapped + 0.0
-
-
-def _Footprint(library: Library, asset: str, x: float, y: float, yaw_deg: float) -> Box:
-    a = library.areas[asset]
-    return tuple(float(v) for v in _footprint(a.bbox_min, a.bbox_max, x, y, yaw_deg))
-
-
-def _Traversable(library: Library, asset: str) -> bool:
-    """Whether POLAR drives over an area (nothing of it stands above the ground: a floor)."""
-    return library.areas[asset].bbox_max[2] <= 0.01
-
-
-def WorldFootprints(spec: SceneSpec, library: Library) -> dict[str, Box]:
-    """The x-y footprint (m) in the world of every area of `spec`, those standing on another
-    area's `surface` included (their parent's pose composed with theirs)."""
-    poses: dict[str, tuple[float, float, float]] = {}
-    boxes: dict[str, Box] = {}
-    for area in spec.areas:
-        if area.parent == "world":
-            pose = (area.xy[0], area.xy[1], area.yaw_deg)
-        else:
-            px, py, pyaw = poses[area.parent.split("::")[0]]
-            c, s = math.cos(math.radians(pyaw)), math.sin(math.radians(pyaw))
-            x, y = area.xy
-            pose = (px + c * x - s * y, py + s * x + c * y, pyaw + area.yaw_deg)
-        poses[area.name] = pose
-        boxes[area.name] = _Footprint(library, area.asset, *pose)
-    return boxes
-
-
-def _DistanceToBox(x: np.ndarray, y: np.ndarray, box: Box) -> np.ndarray:
-    """Horizontal distance (m) of points (x, y) to a box (0 inside)."""
-    dx = np.maximum(np.maximum(box[0] - x, x - box[1]), 0.0)
-    dy = np.maximum(np.maximum(box[2] - y, y - box[3]), 0.0)
-    return np.hypot(dx, dy)
-
-
-def _Unreachable(
-    obstacles: Sequence[Box],
-    targets: Mapping[str, Box],
-    start_xy: tuple[float, float],
-    half_size_m: float,
-) -> list[str]:
-    """The targets that no base position reaches: the base's centre on a GRID_M grid inside the
-    room [-half, half]^2, CHASSIS_RADIUS_M clear of every obstacle and of the room's sides,
-    connected (8-neighbours) to the start (where the base stands anyway), within STANDOFF_M of
-    the target's footprint."""
-    from scipy import ndimage
-
-    n = int(math.ceil(2 * half_size_m / GRID_M)) + 1
-    ticks = -half_size_m + GRID_M * np.arange(n)
-    x, y = np.meshgrid(ticks, ticks, indexing="ij")
-    inside = half_size_m - CHASSIS_RADIUS_M
-    free = (np.abs(x) <= inside) & (np.abs(y) <= inside)
-    for box in obstacles:
-        free &= _DistanceToBox(x, y, box) >= CHASSIS_RADIUS_M
-    i = int(np.clip(round((start_xy[0] + half_size_m) / GRID_M), 0, n - 1))
-    j = int(np.clip(round((start_xy[1] + half_size_m) / GRID_M), 0, n - 1))
-    free[i, j] = True  # The robot stands there, whatever the circle says.
-    labels, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=int))
-    reached = labels == labels[i, j]
-    xs, ys = x[reached], y[reached]
-    return [
-        name
-        for name, box in targets.items()
-        if float(_DistanceToBox(xs, ys, box).min()) > STANDOFF_M
-    ]
-
-
-def CheckReach(spec: SceneSpec, library: Library, room_half_size_m: float | None = None) -> None:
-    """Raises ValueError naming every area and staging table of a POLAR scene that the robot
-    cannot reach: no base position within STANDOFF_M (m) of its footprint where the chassis'
-    turning circle (CHASSIS_RADIUS_M) is clear of every floor-standing footprint (areas other
-    than floor patches, staging tables) and inside the room [-R, R]^2 (R =
-    `room_half_size_m`; None: no walls), connected to the robot's start by free floor."""
-    if spec.robot != "polar":
-        raise ValueError(f"scene {spec.name}: CheckReach is for POLAR scenes, not {spec.robot}")
-    boxes = WorldFootprints(spec, library)
-    obstacles = [
-        boxes[a.name]
-        for a in spec.areas
-        if a.parent == "world" and not _Traversable(library, a.asset)
-    ]
-    targets = dict(boxes)
-    for t, (x, y, yaw) in enumerate(spec.staging):
-        name = f"staging{t + 1}" if len(spec.staging) > 1 else "staging"
-        targets[name] = _Footprint(library, spec.staging_asset, x, y, yaw)
-        obstacles.append(targets[name])
-    half = room_half_size_m
-    if half is None:
-        reach = max(abs(v) for box in targets.values() for v in box)
-        half = reach + STANDOFF_M + CHASSIS_RADIUS_M + GRID_M
-    missed = _Unreachable(obstacles, targets, spec.robot_xy, half)
-    if missed:
-        raise ValueError(f"scene {spec.name}: POLAR cannot reach {', '.join(missed)}")
 
 
 def _DrawAreas(
@@ -510,7 +280,7 @@ def _LayOut(
     """One attempt at placing the chosen areas around the staging tables (x, y, yaw); the
     placements in the recipe's order, or None when one of them finds no valid pose."""
     half = recipe.room_half_size_m
-    # POLAR as scenes._check_layout sees it, starting in the open.
+    # POLAR as scene_specs._check_layout sees it, starting in the open.
     robot: Box = (-0.35, 0.35, -0.3, 0.3)
     around = (robot[0] - ACCESS_M, robot[1] + ACCESS_M, robot[2] - ACCESS_M, robot[3] + ACCESS_M)
     fixed = _StagingBoxes(library, staging) + [(robot, around)]
@@ -589,7 +359,7 @@ def _DrawObjectCounts(
 
 def StagingTablesNeeded(library: Library, objects: dict[str, int], seed: int) -> int:
     """How many staging tables (STAGING_ASSET) the objects drawn with `seed` take, packed as
-    scenes.build_scenario packs them."""
+    scene_specs.build_scenario packs them."""
     probe = SceneSpec("probe", "", "polar", (), objects, seed=seed)
     staging = library.areas[STAGING_ASSET]
     size = (

@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from station.generators.library import Library, LoadLibrary
-from station.scenes.paper_scenes import (
+from station.scenes.scene_specs import (
     AreaPlacement,
     PlateStand,
     SceneSpec,
