@@ -8,7 +8,11 @@ Read in this order, one concept per module:
 - `inverse_kinematics`: the seven poses of a pick-and-place, and `UnreachableError`.
 - `trajectories`: time-scaled `PiecewisePolynomial` moves, collision-checked.
 - `base_placement`: POLAR's base pose and drive.
-- `controller`: `PickAndPlaceController`, the LeafSystem executing tasks.
+- `motion_model`: the planner's settings, robot model and plan segments, and the Cartesian moves.
+- `pick_and_place_moves`: the moves of one grasp's pick and of one place (pure functions).
+- `pick_and_place_planning`: `PlanPick`, `PlanPlace`, `PlanHome` (pure functions, no simulator).
+- `controller`: `PickAndPlaceController`, the thin LeafSystem executing tasks, its state in its
+  Context.
 - `diagram`: `MakePickAndPlaceDiagram`, the station wired to the controller.
 - `placement_outcome`: `ExecutePlacements` and the per-object `ObjectRecord`.
 
