@@ -808,3 +808,36 @@ def test_a_cloned_context_runs_on_independently_to_the_same_end(panda_scenario, 
     assert controller.Finished(clone)
     assert _Outcome(_Logs(controller, clone)[0]) == _Outcome(log)
     assert controller.Statistics(clone).solves == controller.Statistics(original).solves
+
+
+def test_one_diagram_run_with_two_seeds_keeps_each_runs_results():
+    """The station and the controller, one diagram, two simulations (contexts) with seeds 1
+    and 2 set on the controller's context: each plans its pick with its own grasp offset, and
+    the first run's logs are the same after the second ran."""
+    from pydrake.systems.analysis import Simulator
+
+    from station.control.diagram import MakePickAndPlaceDiagram
+
+    scenario = LoadScenario(scenario_text=PandaScene(["mug_1"]))
+    task = PickAndPlaceTask.To("mug_1", OnTable(0.05, 0.45), "table")
+    settings = MotionSettings(grasp_offset_m=0.005)
+    built = MakePickAndPlaceDiagram(scenario, [task], settings=settings)
+    logs = built.diagram.GetOutputPort("task_logs")
+
+    def planned(seed: int):
+        """A simulation with `seed`, run until the pick is planned (once the mug rests)."""
+        simulator = Simulator(built.diagram)
+        context = simulator.get_mutable_context()
+        built.controller.SetSeed(built.controller.GetMyMutableContextFromRoot(context), seed)
+        simulator.Initialize()
+        while not logs.Eval(context)[0].grasp and context.get_time() < 3.0:
+            simulator.AdvanceTo(context.get_time() + 0.1)
+        return context
+
+    first = planned(1)
+    (log_first,) = logs.Eval(first)
+    second = planned(2)
+    (log_second,) = logs.Eval(second)
+    assert log_first.grasp and log_second.grasp
+    assert log_first.grasp_offset_m != log_second.grasp_offset_m
+    assert _Outcome(logs.Eval(first)[0]) == _Outcome(log_first)

@@ -307,7 +307,7 @@ class PickAndPlaceController(LeafSystem):
         hold = HoldSegment(self._model, "hold", q[scene.arm_indices], 1e-3, context.get_time())
         executive = Executive(
             tasks=self._tasks,
-            logs=tuple(TaskLog(t.object_name) for t in self._tasks),
+            logs=tuple(TaskLog(task.object_name) for task in self._tasks),
             segments=(hold,),
             base_q=q[scene.base_indices].copy() if self._model.has_base else None,
             rng_state=np.random.default_rng(self.Seed(context)).bit_generator.state,
@@ -330,7 +330,7 @@ class PickAndPlaceController(LeafSystem):
                     break  # Nothing to do yet: the planner has not spoken.
                 tasks = tasks or ()
                 executive = dataclasses.replace(
-                    executive, tasks=tasks, logs=tuple(TaskLog(t.object_name) for t in tasks)
+                    executive, tasks=tasks, logs=tuple(TaskLog(task.object_name) for task in tasks)
                 )
             if executive.phase in ("start", "next"):
                 if executive.task >= len(executive.tasks):
