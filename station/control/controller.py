@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
+from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem, State
 
 from station.control.inverse_kinematics import DEFAULT_IK_PARAMS, IkParams, IkStats
 from station.control.motion_model import (
@@ -314,11 +314,11 @@ class PickAndPlaceController(LeafSystem):
         )
         state.get_mutable_abstract_state(self._executive_index).set_value(executive)
 
-    def _Update(self, context: Context, state: State) -> None:
+    def _Update(self, context: Context, state: State) -> EventStatus:
         executive = self._Executive(context)
         t = context.get_time()
         if executive.phase == "done" or t < executive.end_time():
-            return
+            return EventStatus.DidNothing()  # The plan runs: nothing to change.
         q_plant = self._Measured(context)
         # The generator and the statistics, advanced by the planning below, then stored back.
         rng = _Generator(executive.rng_state)
@@ -369,6 +369,7 @@ class PickAndPlaceController(LeafSystem):
             executive, rng_state=rng.bit_generator.state, ik_stats=stats
         )
         state.get_mutable_abstract_state(self._executive_index).set_value(executive)
+        return EventStatus.Succeeded()
 
     def _Picked(
         self,
