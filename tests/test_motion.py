@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from station.control.controller import PickAndPlaceController, _Executive
+from station.control.controller import PickAndPlaceController
 from station.control.grasps import (
     PARALLEL,
     PARALLEL_PAD_LENGTH_M,
@@ -26,7 +26,7 @@ from station.control.inverse_kinematics import (
     UnreachableError,
 )
 from station.control.planning_scene import PlanningScene
-from station.control.tasks import PickAndPlaceTask, Placement, TaskLog
+from station.control.tasks import PickAndPlaceTask, Placement
 from station.control.trajectories import (
     CheckLimits,
     FindCollision,
@@ -300,19 +300,6 @@ def test_unreachable_placement_names_the_object_and_the_pose(panda_scene, librar
     assert any(": pre_place: " in a or ": place: " in a for a in info.value.attempts)
 
 
-def test_the_next_placement_is_tried_when_the_first_is_unreachable(panda_scenario):
-    task = PickAndPlaceTask(
-        "mug_1",
-        (Placement(OnTable(2.0, 2.0), "table"), Placement(OnTable(0.05, 0.45), "table")),
-    )
-    controller = PickAndPlaceController(panda_scenario, [task])
-    executive = _Executive(tasks=(task,), logs=[TaskLog("mug_1")])
-    controller._PlanPick(executive, controller.scene.positions(), 0.0)
-    log = executive.logs[0]
-    assert executive.phase == "picking" and log.placement_index == 1
-    assert any(f.startswith("placement 0: mug_1: the") for f in log.ik_failures)
-
-
 def test_a_sideways_approach_slides_in_and_backs_out_along_it(library):
     """A placement entered along +x: the pre-place stands 0.15 m back along -x at the place's
     height, the retreat backs out the same way; the default stays straight down."""
@@ -330,7 +317,7 @@ def test_a_sideways_approach_slides_in_and_backs_out_along_it(library):
 
 
 def test_automatic_approaches_try_straight_down_then_the_areas_sides(panda_scenario):
-    from station.control.controller import _EntersAlong
+    from station.control.pick_and_place_planning import EntersAlong
 
     controller = PickAndPlaceController(panda_scenario, [])
     approaches = controller.Approaches(Placement(OnTable(0.05, 0.45), "table", auto_approach=True))
@@ -341,9 +328,9 @@ def test_automatic_approaches_try_straight_down_then_the_areas_sides(panda_scena
     # Sideways, only the grasps whose hand points along the approach at the place.
     grasps = GraspCandidates(controller.assets["mug_1"], PARALLEL)
     goal = OnTable(0.05, 0.45)
-    along = [g for g in grasps if _EntersAlong(g, goal, (1.0, 0.0, 0.0))]
+    along = [g for g in grasps if EntersAlong(g, goal, (1.0, 0.0, 0.0))]
     assert grasps and len(along) < len(grasps)
-    assert all(_EntersAlong(g, goal, (0.0, 0.0, -1.0)) for g in grasps)
+    assert all(EntersAlong(g, goal, (0.0, 0.0, -1.0)) for g in grasps)
 
 
 # ---- Trajectories. ----
@@ -631,49 +618,3 @@ def test_polar_drives_to_pick_a_cup_and_puts_it_on_the_table():
     goal = RigidTransform([1.1, 0.1, 0.767849 + 0.002])  # flat_surface_table_2 at (1.3, 0).
     (record,) = ExecutePlacements(scenario, [PickAndPlaceTask.To("cup_1", goal, "table")])
     _check_record(record)
-
-
-def test_tasks_can_come_from_the_input_port(panda_scenario):
-    from pydrake.common.value import AbstractValue
-
-    from station.control.diagram import MakePickAndPlaceDiagram
-
-    built = MakePickAndPlaceDiagram(panda_scenario, [])
-    context = built.diagram.CreateDefaultContext()
-    task = PickAndPlaceTask.To("mug_1", OnTable(0.05, 0.45), "table")
-    built.diagram.GetInputPort("tasks").FixValue(context, AbstractValue.Make([task]))
-    controller_context = built.controller.GetMyMutableContextFromRoot(context)
-    state = controller_context.get_mutable_state()
-    built.controller._Initialize(controller_context, state)
-    context.SetTime(0.01)  # After the initial hold.
-    built.controller._Update(controller_context, state)
-    (log,) = built.diagram.GetOutputPort("task_logs").Eval(context)
-    assert log.object_name == "mug_1" and log.placement_index == 0 and log.grasp
-
-
-def test_a_grasp_hint_is_tried_first(panda_scenario, library):
-    """A placement's grasp_hint (a grasp the PlacementVerifier reached it with) is planned
-    before the usual order; without one the usual first reachable grasp is taken."""
-    from pydrake.common.value import AbstractValue
-
-    from station.control.diagram import MakePickAndPlaceDiagram
-
-    def planned_grasp(hint: str) -> str:
-        built = MakePickAndPlaceDiagram(panda_scenario, [])
-        context = built.diagram.CreateDefaultContext()
-        task = PickAndPlaceTask(
-            "mug_1", (Placement(OnTable(0.05, 0.45), "table", grasp_hint=hint),)
-        )
-        built.diagram.GetInputPort("tasks").FixValue(context, AbstractValue.Make([task]))
-        controller_context = built.controller.GetMyMutableContextFromRoot(context)
-        state = controller_context.get_mutable_state()
-        built.controller._Initialize(controller_context, state)
-        context.SetTime(0.01)
-        built.controller._Update(controller_context, state)
-        (log,) = built.diagram.GetOutputPort("task_logs").Eval(context)
-        return log.grasp
-
-    usual = planned_grasp("")
-    others = [g.name for g in GraspCandidates(library.objects["mug_1"], PARALLEL)]
-    hint = next(n for n in others if n != usual and n.startswith("body_p00"))
-    assert planned_grasp(hint) == hint

@@ -227,7 +227,7 @@ class PipelineDiagram:
         diagram keep theirs."""
         SetSensorNoiseSeed(self.station, root_context, seed)
         for system in (self.scorer, self.verifier, self.controller):
-            if system is not None and hasattr(system, "SetSeed"):
+            if system is not None:
                 system.SetSeed(system.GetMyMutableContextFromRoot(root_context), seed)
 
 
