@@ -239,6 +239,10 @@ OUTPUT_OPTIONS = {
 def no_work(monkeypatch) -> list:
     """Replaces every command's work (WORK) by a stand-in that records the call and stops."""
     calls: list = []
+    # Every module first, so that none is first imported while another's names are patched
+    # (a module importing a patched name at its top would keep the stand-in for good).
+    for target in WORK:
+        importlib.import_module(target.rsplit(".", 1)[0])
     for target in WORK:
         monkeypatch.setattr(target, _recorder(calls))
     return calls
