@@ -12,9 +12,11 @@ Exported ports (stable dotted names, connect by name):
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import unquote
 
 import numpy as np
 from pydrake.geometry import (
@@ -26,7 +28,7 @@ from pydrake.geometry import (
     Role,
 )
 from pydrake.math import RigidTransform
-from pydrake.multibody.parsing import ProcessModelDirectives
+from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
@@ -171,8 +173,6 @@ def SetSensorNoiseSeed(station: Station, root_context: Context, random_seed: int
 
 
 def _process_directives(parser, directives, field_name: str, source: str) -> None:
-    from pydrake.multibody.parsing import ModelDirectives
-
     try:
         ProcessModelDirectives(directives=ModelDirectives(directives=directives), parser=parser)
     except Exception as e:
@@ -248,9 +248,6 @@ def _camera_configs(scenario: Scenario, robot: RobotAssembly | None) -> list[Cam
 
 def MissingGltfResources(gltf: Path) -> list[str]:
     """The files a glTF names (images and buffers, not data URIs) that are missing or empty."""
-    import json
-    from urllib.parse import unquote
-
     try:
         document = json.loads(gltf.read_text())
     except (OSError, ValueError) as e:

@@ -8,6 +8,7 @@ run time and so fails offline) replaces the remote entry.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -24,8 +25,6 @@ class PackageXmlError(ValueError):
 
 
 def _package_name(package_xml: Path) -> str:
-    import xml.etree.ElementTree as ET
-
     try:
         root = ET.parse(package_xml).getroot()
     except (OSError, ET.ParseError) as e:

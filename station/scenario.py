@@ -23,6 +23,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.sensors import CameraConfig
 from pydrake.visualization import VisualizationConfig
 
+from station.parsing import ResolveUrl
 from station.sensors import KinectNoiseConfig
 
 SCENARIOS_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -247,8 +248,6 @@ def _one_line(e: BaseException) -> str:
 
 def ValidateScenario(scenario: Scenario, source: str = "scenario") -> None:
     """Checks what the YAML schema cannot: names, kinds and files. Raises ScenarioError."""
-    from station.parsing import ResolveUrl
-
     if scenario.robot.kind not in ("panda", "polar", "none"):
         raise ScenarioError(
             f"{source}: field 'robot.kind': expected 'panda', 'polar' or 'none', "

@@ -32,6 +32,7 @@ Noise is a deterministic function of the camera's seed and the context's time: e
 context twice gives the same image, frames at different times get independent noise.
 """
 
+import copy
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
@@ -42,6 +43,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import CameraConfig, CameraInfo, ImageDepth32F
+from scipy.ndimage import binary_dilation
 
 
 @dataclass
@@ -175,8 +177,6 @@ def _incidence_angles(depth_m: np.ndarray, k: _Intrinsics) -> np.ndarray:
 
 def _edge_mask(z: np.ndarray, valid: np.ndarray, config: KinectNoiseConfig) -> np.ndarray:
     """Valid pixels within `edge_band_px` of a depth jump or of an invalid pixel."""
-    from scipy.ndimage import binary_dilation
-
     filled = np.where(valid, z, 0.0).astype(np.float32)
     edge = ~valid
     jump_u = np.abs(filled[:, 1:] - filled[:, :-1]) > config.edge_jump_ratio * np.minimum(
@@ -370,8 +370,6 @@ def ScanViewPoses(
 
 def WorldCameraConfig(template: CameraConfig, name: str, X_WC: RigidTransform) -> CameraConfig:
     """A copy of `template` named `name`, fixed in the world at X_WC (its optical frame)."""
-    import copy
-
     config = copy.deepcopy(template)
     config.name = name
     pose = Transform(X_WC)

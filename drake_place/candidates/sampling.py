@@ -36,6 +36,7 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.ndimage import maximum_filter
+from scipy.spatial import cKDTree
 
 from drake_place.candidates.lowering_kernel import LowerOntoGrid
 from drake_place.cloud import Cloud, CloudError
@@ -85,8 +86,6 @@ def DistinctConfigurations(
     duplicate (a can turned about its axis, a plate face down when only its rim was seen): it
     has the same footprint and the same features, so one of them is enough. The comparison uses
     an evenly strided subset of at most `max_points` points."""
-    from scipy.spatial import cKDTree
-
     configurations = CheckedConfigurations(configurations)
     object_cloud.require_valid("object cloud")
     xyz = object_cloud.xyz[:: max(1, len(object_cloud) // max_points)]

@@ -5,6 +5,7 @@ summary of the run: the segments, what was not seen, the seconds of each step)."
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 from pathlib import Path
 
@@ -41,8 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-
     from drake_place.errors import UserError
     from drake_place.io.json_output import CheckWritable, CheckWritableFolder, WriteJson
 

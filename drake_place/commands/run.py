@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import copy
+import dataclasses
+import tempfile
 from pathlib import Path
 
 from drake_place.commands.pipeline_options import AddConfigArguments, ConfigFromArguments
@@ -46,9 +49,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import copy
-    import dataclasses
-
     from drake_place.errors import UserError
     from drake_place.io.json_output import CheckWritable, WriteJson
     from drake_place.pipeline.run import RunScenario
@@ -130,8 +130,6 @@ def LoadRunScenario(name: str, scenario_text: str, seed: int):
 
     if not name.startswith(TRIAL_PREFIX):
         return LoadUserScenario(name, scenario_text)
-    import tempfile
-    from pathlib import Path
 
     try:
         cell = ParseCell(name.removeprefix(TRIAL_PREFIX))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 from pathlib import Path
 
@@ -112,8 +113,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import dataclasses
-
     from drake_place.errors import UserError
     from drake_place.io.json_output import CheckWritable, WriteJson
     from drake_place.learning.model_file import ModelFileError

@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.math import RollPitchYaw
 
 DOWN_W = np.array([0.0, 0.0, -1.0])
 
@@ -36,8 +37,6 @@ def ChanceScores(n: int) -> np.ndarray:
 def UprightAxis_O(rest_rpy_deg: Sequence[float]) -> np.ndarray:
     """The object-frame axis that points up when the object rests on a table in its pre-defined
     upright pose (`rest_rpy_deg`, roll-pitch-yaw of O in W, degrees)."""
-    from pydrake.math import RollPitchYaw
-
     R_WO = RollPitchYaw(np.deg2rad(np.asarray(rest_rpy_deg, dtype=float))).ToRotationMatrix()
     return R_WO.matrix().T @ np.array([0.0, 0.0, 1.0])
 

@@ -3,11 +3,18 @@ curves, the averages beside the paper's); re-reading its JSON to re-render them.
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
+from drake_place.evaluation import semantic_experiments, stability_experiments
+from drake_place.evaluation.plotting import ImagesSection
 from drake_place.evaluation.results import ExperimentResult, WrittenOutputs
+from drake_place.evaluation.roc_plots import SaveRocPlot
 from drake_place.evaluation.stability_experiments import ModelFactory
+from drake_place.evaluation.table_plots import SaveTableBarChart
+from drake_place.evaluation.tables import RenderMarkdown
+from drake_place.io.json_output import RunRecord, WriteJson
 
 # Experiment -> the dataset spec it runs on (`drake_place/labeling/specs/<spec>.yaml`).
 DATASET_SPECS = {
@@ -36,8 +43,6 @@ def RunExperiment(
 ) -> ExperimentResult:
     """Runs `table1`, `table2`, `table5` or `table6` on `dataset_dir` (default
     `DefaultDatasetDir`), deterministically given `seed`."""
-    from drake_place.evaluation import semantic_experiments, stability_experiments
-
     if experiment not in DATASET_SPECS:
         raise ValueError(f"experiment {experiment!r}: expected one of {sorted(DATASET_SPECS)}")
     dataset_dir = Path(dataset_dir) if dataset_dir is not None else DefaultDatasetDir(experiment)
@@ -61,10 +66,6 @@ def RunExperiment(
 def ExperimentInputs(dataset_dir: Path, seed: int) -> dict:
     """The record of what an experiment ran on: the dataset's folder, spec name and digest, the
     seed, and the command line and commit."""
-    import json
-
-    from drake_place.io.json_output import RunRecord
-
     manifest = json.loads((Path(dataset_dir) / "manifest.json").read_text())
     return {
         "dataset": str(dataset_dir),
@@ -86,12 +87,6 @@ def WriteOutputs(
     (`plots_dir/<experiment>_bars.png`); each only when asked. The Markdown page embeds the
     PNGs. A result without curves (re-read from its JSON, `ReadExperimentJson`) leaves an
     existing ROC PNG as it is (embedded, but not returned as written)."""
-    from drake_place.evaluation.plotting import ImagesSection
-    from drake_place.evaluation.roc_plots import SaveRocPlot
-    from drake_place.evaluation.table_plots import SaveTableBarChart
-    from drake_place.evaluation.tables import RenderMarkdown
-    from drake_place.io.json_output import WriteJson
-
     if json_path is not None:
         WriteJson(json_path, result.as_json())
     roc = bars = kept_roc = None
@@ -124,8 +119,6 @@ def ReadExperimentJson(
     curves), to re-render its Markdown and bar chart without re-running it. The JSON holds rows
     only, so the title, column labels and notes are read back from the Markdown page `page` when
     it exists (as `RenderMarkdown` wrote it)."""
-    import json
-
     if experiment not in DATASET_SPECS:
         raise ValueError(f"experiment {experiment!r}: expected one of {sorted(DATASET_SPECS)}")
     json_path = Path(json_path)
@@ -185,6 +178,4 @@ def _metrics(result: ExperimentResult) -> tuple[str, ...]:
 
 def Markdown(result: ExperimentResult) -> str:
     """The experiment's Markdown table (as `WriteOutputs` writes it)."""
-    from drake_place.evaluation.tables import RenderMarkdown
-
     return RenderMarkdown(result, _metrics(result))

@@ -25,6 +25,8 @@ from drake_place.evaluation.plotting import (
     SaveFigure,
 )
 from drake_place.evaluation.results import WrittenOutputs
+from drake_place.io.json_output import WriteJson
+from drake_place.learning import LoadPlacementModel
 
 # Name prefixes of the stability feature groups (Sec. V-A), as in `FeatureGroupColumns`.
 GROUP_PREFIXES = {
@@ -139,8 +141,6 @@ def FeatureImportanceOf(
 def ModelFeatureImportance(model_path: Path) -> FeatureImportance:
     """`FeatureImportanceOf` the stability model of a placement-model file; its task names
     come from the file's metadata (`stability_dataset.tasks`) when it has them."""
-    from drake_place.learning import LoadPlacementModel
-
     model = LoadPlacementModel(model_path)
     tasks = model.metadata.get("stability_dataset", {}).get("tasks")
     return FeatureImportanceOf(model.stability, model.stability_feature_names, tasks)
@@ -274,8 +274,6 @@ def WriteFeatureImportanceReport(
 ) -> WrittenOutputs:
     """The importance of a model file's stability model as JSON, Markdown and
     `plots_dir/features_importance.png`; each only when asked."""
-    from drake_place.io.json_output import WriteJson
-
     importance = ModelFeatureImportance(model_path)
     if json_path is not None:
         WriteJson(json_path, importance.as_json() | {"model_file": str(model_path)})

@@ -16,9 +16,12 @@ by `learning.training`), the categories of their objects from the asset library.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from drake_place.learning import LoadPlacementModel
+from drake_place.learning.training import TrainingOptions, TrainPlacementModel
 from station.generators.library import LoadLibrary
 
 
@@ -99,8 +102,6 @@ def CheckSaw(model, path: Path | str, object_asset: str, area_asset: str) -> boo
 
 def DatasetDigest(dataset_dir: Path) -> str:
     """The spec digest of a built dataset (which spec, which size, which seed)."""
-    import json
-
     return str(json.loads((Path(dataset_dir) / "manifest.json").read_text())["spec_digest"])
 
 
@@ -123,9 +124,6 @@ def HeldOutModel(
 ):
     """(model, path): the NENO stability model of (object, area) trained on `dataset_dir`
     (a built stability dataset), loaded from `out_dir` when already trained there."""
-    from drake_place.learning import LoadPlacementModel
-    from drake_place.learning.training import TrainingOptions, TrainPlacementModel
-
     category = LoadLibrary().objects[object_asset].category
     path = HeldOutModelPath(out_dir, category, area_asset, seed, DatasetDigest(dataset_dir))
     if path.is_file():

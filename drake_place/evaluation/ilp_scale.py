@@ -15,6 +15,7 @@ import numpy as np
 from drake_place.evaluation.plotting import NewFigure, RelativeLink, ReportCommand, SaveFigure
 from drake_place.evaluation.results import WrittenOutputs
 from drake_place.io.json_lines import JsonLinesError, ParseJsonLine
+from drake_place.io.json_output import RunRecord, WriteJson
 
 _ROW = re.compile(r"^placement_scale_(?P<measure>\w+)\[n=(?P<n>\d+)\]$")
 MEASURES = (
@@ -255,8 +256,6 @@ def WriteScaleReport(
 ) -> WrittenOutputs:
     """The scale series of a benchmark file as JSON, Markdown and `plots_dir/ilp_scale.png`;
     each only when asked."""
-    from drake_place.io.json_output import RunRecord, WriteJson
-
     series = ReadScaleSeries(bench_json)
     if json_path is not None:
         WriteJson(json_path, series.as_json() | {"bench_json": str(bench_json), "run": RunRecord()})

@@ -26,6 +26,7 @@ from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from sklearn.metrics import roc_auc_score, roc_curve
 
 
 @dataclass(frozen=True)
@@ -98,8 +99,6 @@ def PrecisionAtK(scores: Sequence[float], valid: Sequence[bool], k: int = 5) -> 
 
 def Auc(scores: Sequence[float], valid: Sequence[bool]) -> float:
     """ROC AUC (`sklearn.metrics.roc_auc_score`); NaN unless both classes are present."""
-    from sklearn.metrics import roc_auc_score
-
     scores, valid = _check(scores, valid)
     if valid.all() or not valid.any():
         return float("nan")
@@ -194,8 +193,6 @@ def MeanRocCurve(
     scores: np.ndarray, valid: np.ndarray, case_ids: np.ndarray, n_points: int = 101
 ) -> RocCurve:
     """The vertically averaged ROC curve over the cases that have both classes."""
-    from sklearn.metrics import roc_curve
-
     scores, valid = _check(scores, valid)
     case_ids = np.asarray(case_ids)
     grid = np.linspace(0.0, 1.0, n_points)

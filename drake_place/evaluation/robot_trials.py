@@ -24,6 +24,7 @@ that failed: perception, scoring, program, ik, trajectory, grasp_slip, unstable.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -32,6 +33,13 @@ from pathlib import Path
 import numpy as np
 
 from drake_place.io.json_lines import AppendJsonLine, JsonLinesError, ReadJsonLines
+from drake_place.learning import LoadPlacementModel
+from drake_place.pipeline.config import PipelineConfig
+from drake_place.pipeline.run import RunScenario
+from drake_place.scoring.placement_verification import VerificationConfig
+from station.control.controller import MotionSettings
+from station.scenario import LoadScenario
+from station.scenes.trial_scenes import ParseCell, TrialScenarioText, TrialStart
 
 MODELS = ("SESO", "NENO")
 MODES = ("known", "raw")
@@ -165,15 +173,6 @@ def RunTrial(
     """Runs one trial and returns its record (JSON-ready). `pipeline` (a PipelineConfig, else
     the defaults) gives the settings; the trial sets its seed, the mode (known models, and
     stability verification with them) and the grasp offset."""
-    import dataclasses
-
-    from drake_place.pipeline.config import PipelineConfig
-    from drake_place.pipeline.run import RunScenario
-    from drake_place.scoring.placement_verification import VerificationConfig
-    from station.control.controller import MotionSettings
-    from station.scenario import LoadScenario
-    from station.scenes.trial_scenes import ParseCell, TrialScenarioText, TrialStart
-
     cell = ParseCell(key.cell)
     scenario = LoadScenario(scenario_text=TrialScenarioText(cell, seed))
     known = key.mode == "known"
@@ -228,16 +227,12 @@ def RunTrialJob(
     key: TrialKey, seed: int, model_path: str, grasp_offset_m: float, pipeline=None
 ) -> dict:
     """RunTrial with the model read from `model_path` (for a worker process)."""
-    from drake_place.learning import LoadPlacementModel
-
     model = LoadPlacementModel(model_path)
     return RunTrial(key, seed, model, model_path, grasp_offset_m=grasp_offset_m, pipeline=pipeline)
 
 
 def RecordHead(key: TrialKey, seed: int, model_path: str, grasp_offset_m: float) -> dict:
     """What every trial record starts with: which trial, and the settings it ran with."""
-    from station.scenes.trial_scenes import ParseCell
-
     cell = ParseCell(key.cell)
     return {
         "id": key.Id(),

@@ -17,18 +17,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from drake_place.evaluation.robot_trials import ClassifyFailure, TrialRecords
 from drake_place.evaluation.scene_layouts import (
     METHODS,
     RUBRIC,
+    AreaOfPile,
     LimitObjects,
     Percentages,
     PlanAndJudge,
     RubricScore,
 )
 from drake_place.evaluation.trial_workers import RunJobs
+from drake_place.learning import DefaultModelPath, LoadPlacementModel
 from drake_place.pipeline.config import PipelineConfig
+from drake_place.pipeline.run import RunScenario
+from drake_place.scoring.model_loading import LoadPlacementModelForUser
+from drake_place.visualization.scene_view import LoadUserScenario
 
 TABLE7_SCENES = ("office_1", "office_2", "office_3", "apt_1", "apt_2")
 LOADING_TASKS = (
@@ -76,19 +82,12 @@ def _Id(scene: str, method: str, trial: int, max_objects: int | None, execute: b
 
 
 def _Load(scene: str, max_objects: int | None):
-    from drake_place.visualization.scene_view import LoadUserScenario
-
     scenario, source = LoadUserScenario(scene)
     return LimitObjects(scenario, max_objects), source
 
 
 def RunScenes(config: SceneConfig, experiment: str) -> list[dict]:
     """The records of every (scene, method, trial) asked for, running those missing."""
-    from tqdm import tqdm
-
-    from drake_place.learning import DefaultModelPath
-    from drake_place.scoring.model_loading import LoadPlacementModelForUser
-
     if config.execute and list(config.methods) != ["ours"]:
         raise ValueError("executing a scene runs our method only (methods: ours)")
     config.scenes = list(dict.fromkeys(config.scenes))
@@ -173,8 +172,6 @@ def SceneJob(
     pipeline: PipelineConfig | None = None,
 ) -> dict[str, dict]:
     """One scene's results per method (for a worker process): planned and judged, or executed."""
-    from drake_place.learning import LoadPlacementModel
-
     model = LoadPlacementModel(model_path)
     scenario, source = _Load(scene, max_objects)
     scenario.random_seed = seed
@@ -202,9 +199,6 @@ def _ErrorResult(scenario, error) -> dict:
 def ExecuteScene(scenario, model, source: str, pipeline: PipelineConfig) -> dict:
     """Runs the scene with the arm; the same fields as PlanAndJudge's, from the run's
     outcomes, plus each object's failure class."""
-    from drake_place.evaluation.scene_layouts import AreaOfPile
-    from drake_place.pipeline.run import RunScenario
-
     result = RunScenario(scenario, model, pipeline, source=source)
     summary = result.Summary()
     verdicts: dict[str, list] = {}

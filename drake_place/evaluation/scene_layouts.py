@@ -40,6 +40,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_place.evaluation.baselines import HorizontalScores, VerticalScores
+from drake_place.pipeline.planning import PlanScenario, SolveRanked
+from optimization.placement_problem import StackedCandidates
+from optimization.ranked_placements import RankedPlacements
+from station.control.controller import ObjectAssets
+from station.generators.library import LoadLibrary
+from station.scenes.layout_settling import Piles, SettleLayout
 
 METHODS = ("vertical", "horizontal", "prior", "ours", "table-oracle")
 # The oracle's semantic log-potential per preference grade (0 wrong .. 3 best): a wrong area
@@ -59,9 +65,6 @@ STABLE_POINTS, CORRECT_POINTS, PREFERRED_POINTS = 0.5, 0.3, 0.2
 def BaselineRanked(ranked, objects, area_kinds: dict[str, str], method: str, seed: int):
     """The RankedPlacements of a baseline: each object's candidates on one random area, scored
     by the baseline (plus a random tie-break below 1e-3), no stacked candidates."""
-    from optimization.placement_problem import StackedCandidates
-    from optimization.ranked_placements import RankedPlacements
-
     if method not in ("vertical", "horizontal", "prior"):
         raise ValueError(f"method {method!r}: expected vertical, horizontal or prior")
     rng = np.random.default_rng(seed)
@@ -105,8 +108,6 @@ def OracleRanked(ranked, categories: dict[str, str], area_kinds: dict[str, str])
     """The RankedPlacements of `table-oracle`: every candidate's semantic log-potential set
     from the preference table (ORACLE_LOG_POTENTIAL of the grade of the object's category,
     `categories` by object name, on the area's kind); stacked candidates get grade 1's."""
-    from station.generators.library import LoadLibrary
-
     library = LoadLibrary()
     problem = ranked.problem
     direct, stacked = problem.direct, problem.stacked
@@ -150,10 +151,6 @@ def JudgeLayout(scenario, plan, not_perceived: Sequence[str] = ()) -> list[dict]
     is stable, correct and preferred (stable and in a preferred orientation) once the plan is
     settled in simulation, and its failure class: perception (in `not_perceived`), program
     (left unplaced), unstable (placed, did not stand), or None."""
-    from station.control.controller import ObjectAssets
-    from station.generators.library import LoadLibrary
-    from station.scenes.layout_settling import Piles, SettleLayout
-
     library = LoadLibrary()
     area_kinds = dict(scenario.area_kinds)
     assets = ObjectAssets(scenario)
@@ -269,11 +266,6 @@ def PlanAndJudge(
     PipelineConfig, partial plans allowed), then plans it by each method and judges the
     layouts; per method: objects (judged), stable/correct/preferred %, score, per-area
     scores, unplaced names and seconds."""
-    import dataclasses
-
-    from drake_place.pipeline.planning import PlanScenario, SolveRanked
-    from station.control.controller import ObjectAssets
-
     start = time.perf_counter()
     pipeline = dataclasses.replace(pipeline, allow_unplaced=True)
     seed = pipeline.seed

@@ -23,6 +23,18 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from sklearn.metrics import roc_auc_score
+
+from drake_place.io.json_output import RunRecord
+from drake_place.learning import DefaultModelPath
+from drake_place.learning.semantic_data import LoadSemanticClouds, PairFeatures
+from drake_place.perception.perceive import PerceiveScenario
+from drake_place.perception.preprocessing import VoxelDownsample
+from drake_place.perception.segmentation import AREA, OBJECT
+from drake_place.pipeline.planning import OBJECT_SCORING_VOXEL_M
+from drake_place.scoring.model_loading import LoadPlacementModelForUser
+from drake_place.visualization.scene_view import LoadUserScenario
+from station.generators.library import LoadLibrary
 
 COLUMNS = ("perceived", "exact", "exact_scene_height")
 
@@ -48,14 +60,6 @@ def AuditScene(
     """One row per (object, area) pair of `scene` (a shipped name or a YAML path): its grade
     and, per model (`models`: label -> PlacementModel), the log-potentials of COLUMNS under
     row["models"][label]. The scene is perceived once for all models."""
-    from drake_place.learning.semantic_data import LoadSemanticClouds, PairFeatures
-    from drake_place.perception.perceive import PerceiveScenario
-    from drake_place.perception.preprocessing import VoxelDownsample
-    from drake_place.perception.segmentation import AREA, OBJECT
-    from drake_place.pipeline.planning import OBJECT_SCORING_VOXEL_M
-    from drake_place.visualization.scene_view import LoadUserScenario
-    from station.generators.library import LoadLibrary
-
     library = LoadLibrary()
     scenario, source = LoadUserScenario(scene)
     object_assets, area_assets = SceneAssets(scenario)
@@ -110,8 +114,6 @@ def Summarise(rows: Sequence[dict], label: str) -> dict[str, dict]:
     """Per column of model `label`: AUC (correct = grade >= 2), the fraction of objects whose
     best-scoring area is correct and the fraction whose best area is graded 0, over the pairs
     it scored."""
-    from sklearn.metrics import roc_auc_score
-
     out = {}
     for column in COLUMNS:
         scored = [(r, r["models"][label][column]) for r in rows]
@@ -139,10 +141,6 @@ def RunSemanticAudit(
 ) -> dict:
     """The audit's JSON: rows, and a summary per model, per scene and over all scenes.
     `model_paths`: label -> model file (None: the shipped default)."""
-    from drake_place.io.json_output import RunRecord
-    from drake_place.learning import DefaultModelPath
-    from drake_place.scoring.model_loading import LoadPlacementModelForUser
-
     paths = {k: Path(p) if p is not None else DefaultModelPath() for k, p in model_paths.items()}
     models = {k: LoadPlacementModelForUser(p) for k, p in paths.items()}
     rows = []

@@ -23,6 +23,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from drake_place.evaluation import baselines, paper_figures
 from drake_place.evaluation.metrics import (
@@ -34,6 +35,9 @@ from drake_place.evaluation.metrics import (
 from drake_place.evaluation.results import ExperimentResult, MakeRow
 from drake_place.evaluation.splits import LeaveOneObjectOut, Split
 from drake_place.evaluation.stability_experiments import KERNEL_PREFIX, ModelFactory
+from drake_place.learning.semantic import SemanticSvm
+from drake_place.learning.semantic_data import SemanticFeatures
+from station.generators.library import LoadLibrary
 
 SEMANTIC_GROUPS = ("zernike", "bow", "colour", "curvature", "shape")
 # (method, kernel) rows of Table VI after the baselines, in the paper's order.
@@ -60,8 +64,6 @@ def DefaultSemanticLoader(
 ) -> tuple:
     """`drake_place.learning.semantic_data.SemanticFeatures`: the features with the bag-of-words
     vocabulary learnt on the clouds of `train_objects` and `train_areas` (None: all of them)."""
-    from drake_place.learning.semantic_data import SemanticFeatures
-
     return SemanticFeatures(
         dataset_dir, seed=seed, train_objects=train_objects, train_areas=train_areas
     )
@@ -73,8 +75,6 @@ def SemanticModelFactory(C: float = 1.0, class_weight: str | None = "balanced") 
     fits it (few areas are correct for an object). The factory's `model` argument is unused."""
 
     def make(model: str, kernel: str, seed: int):
-        from drake_place.learning.semantic import SemanticSvm
-
         return SemanticSvm(kernel=kernel, C=C, class_weight=class_weight, random_state=seed)
 
     return make
@@ -129,10 +129,6 @@ def RunTable6(
     model has never seen, as every scene's areas are to a deployed model); rows without the
     paper's figures. Every learnt score is bounded to the range of the fold's decision values
     on its training pairs (`BoundedDecisions`), as the scorer bounds the shipped model's."""
-    from tqdm import tqdm
-
-    from station.generators.library import LoadLibrary
-
     make_model = make_model or SemanticModelFactory()
     load = load or DefaultSemanticLoader
     X, grade, object_id, area_id, manifest, feature_names = load(Path(dataset_dir), seed, None)

@@ -30,6 +30,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from tqdm import tqdm
 
 from drake_place.evaluation import baselines, paper_figures
 from drake_place.evaluation.metrics import (
@@ -49,6 +51,10 @@ from drake_place.evaluation.splits import (
     SesoSplits,
     Split,
 )
+from drake_place.labeling.dataset_build import LoadDataset
+from drake_place.learning import MakeStabilityModel
+from station.generators.library import LoadLibrary
+from station.parsing import MakeParser
 
 log = logging.getLogger(__name__)
 
@@ -67,8 +73,6 @@ def LearningModelFactory(C: float | None = None) -> ModelFactory:
     """`drake_place.learning.MakeStabilityModel(model, kernel=..., random_state=seed)`."""
 
     def make(model: str, kernel: str, seed: int):
-        from drake_place.learning import MakeStabilityModel
-
         kwargs = {} if C is None else {"C": C}
         return MakeStabilityModel(model, kernel=kernel, random_state=seed, **kwargs)
 
@@ -101,8 +105,6 @@ class StabilityData:
 
     @classmethod
     def Load(cls, dataset_dir: Path) -> StabilityData:
-        from drake_place.labeling.dataset_build import LoadDataset
-
         manifest, arrays = LoadDataset(Path(dataset_dir))
         if not manifest["feature_names"]:
             raise ValueError(f"{dataset_dir}: not a stability dataset (no features)")
@@ -135,10 +137,6 @@ class StabilityData:
 
 def _centre_of_mass(url: str) -> np.ndarray:
     """The object's centre of mass in its frame O, from its model."""
-    from pydrake.multibody.plant import MultibodyPlant
-
-    from station.parsing import MakeParser
-
     plant = MultibodyPlant(0.0)
     (model,) = MakeParser(plant).AddModels(url=url)
     plant.Finalize()
@@ -149,8 +147,6 @@ def _centre_of_mass(url: str) -> np.ndarray:
 def BaselineScores(data: StabilityData, method: str, rows: np.ndarray) -> np.ndarray:
     """Scores of baseline `method` on `rows` (all rows of whole pairs): NaN where it does not
     apply (`trimesh-stable` off flat surfaces)."""
-    from station.generators.library import LoadLibrary
-
     library = LoadLibrary()
     a = data.arrays
     scores = np.full(data.n, np.nan)
@@ -198,8 +194,6 @@ def LearnedScores(
 ) -> np.ndarray:
     """Per split, fits a model on its training rows and scores its test rows (NaN elsewhere). A
     split whose training rows hold a single class scores its test rows alike (chance)."""
-    from tqdm import tqdm
-
     X = np.asarray(data.arrays["features"], dtype=float)[:, columns]
     y = data.valid.astype(int)
     tasks = data.arrays["pair_id"]
@@ -267,8 +261,6 @@ def _ordered_groups(data: StabilityData, by: str, rows: np.ndarray) -> list[str]
 
 
 def _area_label(data: StabilityData, area: str) -> str | None:
-    from station.generators.library import LoadLibrary
-
     asset = LoadLibrary().areas[area]
     return paper_figures.PaperAreaColumn(asset.kind, asset.design)
 

@@ -18,6 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tqdm import tqdm
+
 from drake_place.evaluation.held_out_models import CheckSaw, DatasetDigest, HeldOutModel
 from drake_place.evaluation.paper_figures import Table3Figure
 from drake_place.evaluation.robot_trials import (
@@ -32,7 +34,10 @@ from drake_place.evaluation.robot_trials import (
     TrialRecords,
 )
 from drake_place.evaluation.trial_workers import RunJobs
+from drake_place.learning import DefaultModelPath
 from drake_place.pipeline.config import PipelineConfig
+from drake_place.scoring.model_loading import LoadPlacementModelForUser
+from station.scenes.trial_scenes import ParseCell
 
 TITLE = "Table III: single-object robot trials (simulated PANDA, Kinect)"
 
@@ -70,11 +75,6 @@ def _Keys(config: Table3Config) -> list[TrialKey]:
 
 def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
     """(rows, records): runs the trials missing from `config.records`, then tabulates."""
-    from tqdm import tqdm
-
-    from drake_place.scoring.model_loading import LoadPlacementModelForUser
-    from station.scenes.trial_scenes import ParseCell
-
     config.cells = list(dict.fromkeys(ParseCell(c).name for c in config.cells))
     cells = [ParseCell(c) for c in config.cells]
     records = TrialRecords(config.records)
@@ -89,8 +89,6 @@ def RunTable3(config: Table3Config) -> tuple[list[dict], list[dict]]:
     seen_pair: dict[str, bool] = {}
     digest = None
     if "SESO" in config.models:
-        from drake_place.learning import DefaultModelPath
-
         seso_path = Path(seso_path) if seso_path is not None else DefaultModelPath()
         seso = LoadPlacementModelForUser(seso_path)
         for cell in cells:

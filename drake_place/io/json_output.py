@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 from drake_place.errors import UserError
@@ -63,8 +66,6 @@ def _CanCreateFileIn(folder: Path) -> bool:
     """Whether a file can be created in `folder`, found by creating an unnamed temporary one
     (gone when closed). `os.access` is not enough: it says yes to root even where the kernel
     refuses every new file (/proc, /sys)."""
-    import tempfile
-
     if not os.access(folder, os.W_OK | os.X_OK):
         return False
     try:
@@ -98,9 +99,6 @@ def EmitJson(target: str | Path, data: dict | list) -> None:
 def RunRecord() -> dict:
     """What made a result: `{"command": the command line, "commit": the checkout's git commit
     (with "-dirty" when it has uncommitted changes; None outside a git checkout)}`."""
-    import subprocess
-    import sys
-
     root = Path(__file__).resolve().parents[2]
     commit = None
     try:

@@ -30,9 +30,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
+from tqdm import tqdm
 
 from drake_place.cloud import Cloud
 from drake_place.labeling.dataset_spec import DatasetSpec, DatasetSpecError
+from drake_place.labeling.stability_test import StabilityTester, WeldedModel
+from drake_place.perception.model_points import SampleModelSurface
+from drake_place.pipeline.task_runner import SchedulerError, TaskRunner
 
 SCHEMA_VERSION = 1
 
@@ -140,8 +146,6 @@ def _pair_clouds(spec: DatasetSpec, pair: Pair, seed: int) -> tuple[Cloud, Cloud
     library = LoadLibrary()
     obj, area = library.objects[pair.object], library.areas[pair.area]
     if spec.cloud_source == "model":
-        from drake_place.perception.model_points import SampleModelSurface
-
         return (
             SampleModelSurface(obj.file, spec.cloud_spacing_m, seed),
             SampleModelSurface(area.file, spec.cloud_spacing_m, seed + 1),
@@ -152,7 +156,6 @@ def _pair_clouds(spec: DatasetSpec, pair: Pair, seed: int) -> tuple[Cloud, Cloud
 def _perceived_clouds(obj, area, seed: int) -> tuple[Cloud, Cloud]:
     """Simulated noisy Kinect clouds: the object fused from 5 views, the area from one view."""
     from pydrake.common.schema import Transform
-    from pydrake.math import RigidTransform
 
     from drake_place.perception.perceive import PerceiveScenario
     from station.robots import KinectCameraConfig
@@ -162,7 +165,6 @@ def _perceived_clouds(obj, area, seed: int) -> tuple[Cloud, Cloud]:
     scenario = Scenario()
     scenario.random_seed = seed
     scenario.robot.kind = "none"
-    from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 
     scenario.directives = [
         ModelDirective(add_model=AddModel(name="area", file=area.file)),
@@ -235,7 +237,6 @@ def RunTask(spec: DatasetSpec, manifest: dict, task: Task, out_dir: Path) -> dic
     """Labels one shard and writes it; returns a summary {tests, stable, seconds}."""
     from drake_place.features.stability_features import ComputeStabilityFeatures
     from drake_place.labeling.preference_labels import LabelPreference, PositiveLabel
-    from drake_place.labeling.stability_test import StabilityTester, WeldedModel
     from station.generators.library import LoadLibrary
 
     start_time = time.perf_counter()
@@ -372,8 +373,6 @@ def BuildDataset(
     on_task_done: Callable[[dict], None] | None = None,
 ) -> BuildSummary:
     """Builds (or resumes building) the dataset of `spec` in `out_dir`."""
-    from tqdm import tqdm
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -423,8 +422,6 @@ def BuildDataset(
 
 def _Runner(workers: int, scheduler: str | None):
     """A TaskRunner; an unreachable scheduler is a DatasetError."""
-    from drake_place.pipeline.task_runner import SchedulerError, TaskRunner
-
     try:
         return TaskRunner(workers, scheduler)
     except SchedulerError as e:

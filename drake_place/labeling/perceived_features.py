@@ -26,7 +26,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
+from drake_place.candidates.sampling import LowerPoses
+from drake_place.cloud import Cloud
+from drake_place.features.stability_features import ComputeStabilityFeatures
 from drake_place.labeling.dataset_build import (
     SCHEMA_VERSION,
     AtomicSavez,
@@ -37,6 +41,7 @@ from drake_place.labeling.dataset_build import (
     _perceived_clouds,
     _Runner,
 )
+from station.generators.library import LoadLibrary
 
 # A placement is lowered onto the perceived area by at most this much (m); farther, the Kinect
 # did not see what holds it up, and it keeps its true height.
@@ -46,11 +51,6 @@ PERCEIVED_SEED_OFFSET = 7919  # Seeds the perceived clouds apart from the source
 
 def _PerceivePair(manifest: dict, pair_index: int, src: Path, out: Path) -> int:
     """Writes the perceived shards of one pair; returns how many it wrote."""
-    from drake_place.candidates.sampling import LowerPoses
-    from drake_place.cloud import Cloud
-    from drake_place.features.stability_features import ComputeStabilityFeatures
-    from station.generators.library import LoadLibrary
-
     tasks = [t for t in manifest["tasks"] if t["pair"] == pair_index]
     todo = [t for t in tasks if not _loads(out / _PerceivedFile(t))]
     if not todo:
@@ -105,8 +105,6 @@ def DerivePerceivedDataset(
 ) -> dict:
     """Writes (or resumes writing) the derived dataset of `src` into `out`; returns a summary
     {pairs, shards, rows, seconds}."""
-    from tqdm import tqdm
-
     src, out = Path(src), Path(out)
     CheckDataset(src)
     manifest = json.loads((src / "manifest.json").read_text())

@@ -15,10 +15,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
 
 from drake_place.candidates.sampling import CubeRotations
 from drake_place.labeling.stability_test import StabilityTester, StabilityTestParams, WeldedModel
 from drake_place.perception.model_points import SampleModelSurface
+from station.generators.library import LoadLibrary
+from station.parsing import MakeParser
 
 TABLE = "flat_surface_table_1"
 
@@ -33,10 +36,6 @@ class PoseAgreement:
 
 
 def _centre_of_mass(url: str) -> np.ndarray:
-    from pydrake.multibody.plant import MultibodyPlant
-
-    from station.parsing import MakeParser
-
     plant = MultibodyPlant(0.0)
     (model,) = MakeParser(plant).AddModels(url=url)
     plant.Finalize()
@@ -58,8 +57,6 @@ def ComparePoses(
     min_probability: float = 0.05,
 ) -> PoseAgreement:
     import trimesh
-
-    from station.generators.library import LoadLibrary
 
     library = LoadLibrary()
     asset, table = library.objects[object_name], library.areas[TABLE]

@@ -14,6 +14,8 @@
 The placement-model names are imported on first use (they pull in the cloud features).
 """
 
+import importlib
+
 from drake_place.learning.shared_sparsity import SharedSparsitySvm
 from drake_place.learning.svm import (
     KERNELS,
@@ -49,7 +51,5 @@ __all__ = [
 
 def __getattr__(name: str):
     if name in _LAZY:
-        import importlib
-
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'drake_place.learning' has no attribute '{name}'")

@@ -32,8 +32,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.geometry import Role
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
 from scipy.spatial import cKDTree
 from sklearn.cluster import KMeans
+from tqdm import tqdm
 
 from drake_place.cloud import Cloud
 from drake_place.features.semantic_features import (
@@ -48,7 +52,9 @@ from drake_place.features.semantic_features import (
     _Centred,
 )
 from drake_place.features.zernike import DEFAULT_ORDER, ZernikeDescriptor
-from drake_place.labeling.dataset_build import AtomicSavez
+from drake_place.labeling.dataset_build import AtomicSavez, CheckDataset, LoadDataset
+from drake_place.perception.model_points import SampleModelSurface
+from station.parsing import MakeParser
 
 CACHE_VERSION = 2  # 2: grey points spread over the hues (ColourHistogram).
 # Signatures kept per cloud for its word histogram and for the vocabulary.
@@ -112,12 +118,6 @@ def CloudSeed(seed: int, name: str) -> int:
 def ModelColour(url: str) -> np.ndarray | None:
     """The diffuse colour (3,) uint8 of the model's perception geometries (the most common one
     when they differ), or None when they have none."""
-    from pydrake.geometry import Role
-    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-    from pydrake.systems.framework import DiagramBuilder
-
-    from station.parsing import MakeParser
-
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     parser = MakeParser(plant, ())
@@ -140,8 +140,6 @@ def ModelColour(url: str) -> np.ndarray | None:
 
 def ModelCloud(url: str, spacing_m: float, seed: int) -> Cloud:
     """The model's surface samples, coloured with its diffuse colour (see `ModelColour`)."""
-    from drake_place.perception.model_points import SampleModelSurface
-
     cloud = SampleModelSurface(url, spacing_m, seed)
     colour = ModelColour(url)
     rgb = None if colour is None else np.tile(colour, (len(cloud), 1))
@@ -203,9 +201,6 @@ def LoadSemanticClouds(
     progress: bool = False,
 ) -> tuple[dict, SemanticClouds]:
     """The manifest of a semantic dataset and its clouds' cached parts (computed when missing)."""
-    from tqdm import tqdm
-
-    from drake_place.labeling.dataset_build import CheckDataset
     from station.generators.library import LoadLibrary
 
     params = params or SemanticParams()
@@ -342,8 +337,6 @@ def LoadSemanticData(
     train_areas: Sequence[str] | None = None,
 ) -> SemanticData:
     """The features of a semantic dataset's pairs; see `SemanticFeatures`."""
-    from drake_place.labeling.dataset_build import LoadDataset
-
     params = params or SemanticParams()
     manifest, clouds = LoadSemanticClouds(
         dataset_dir, seed=seed, cache=cache, params=params, progress=progress

@@ -74,6 +74,7 @@ class SharedSparsitySvm(PlacementSvmBase):
     def fit(
         self, X: np.ndarray, y: np.ndarray, tasks: np.ndarray | None = None
     ) -> SharedSparsitySvm:
+        # Imported here: `drake-place --help` imports this module; the solver is slow to load.
         from optimization.shared_sparsity_program import SolveSharedSparsity
 
         X, labels, y = self._ValidateFit(X, y)

@@ -294,6 +294,7 @@ def MakeStabilityModel(model: str, kernel: str = "linear", **params) -> Placemen
                 f"kernel '{kernel}': the shared-sparsity SVM (Eq. 3) is linear only; "
                 "use model 'joint' or 'independent' for the polynomial kernel"
             )
+        # Imported here: drake_place.learning.shared_sparsity imports this module.
         from drake_place.learning.shared_sparsity import SharedSparsitySvm
 
         return SharedSparsitySvm(**params)

@@ -16,10 +16,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
+from drake_place.labeling.dataset_build import BuildDataset, DatasetError, LoadDataset
+from drake_place.labeling.dataset_spec import DatasetSpecError, LoadDatasetSpec
 from drake_place.learning.calibration import HeldOutDecisions, PlattScaling
 from drake_place.learning.placement_model import PlacementModel
 from drake_place.learning.semantic import SemanticSvm
+from drake_place.learning.semantic_data import LoadSemanticData
 from drake_place.learning.svm import MakeStabilityModel
 
 # The hyper-parameters `drake-place train` uses unless told otherwise (see drake_place/models).
@@ -84,9 +88,6 @@ def ResolveDataset(
 ) -> Path:
     """A built dataset folder: `spec_or_dataset` itself when it is one, else the spec of that
     name or YAML built (or resumed) into out_root/datasets/<name>[_<placements_per_pair>]."""
-    from drake_place.labeling.dataset_build import BuildDataset, DatasetError
-    from drake_place.labeling.dataset_spec import DatasetSpecError, LoadDatasetSpec
-
     path = Path(spec_or_dataset)
     if path.is_dir():
         if not (path / "manifest.json").is_file():
@@ -136,11 +137,6 @@ def TrainPlacementModel(
     progress: bool = True,
 ) -> tuple[PlacementModel, TrainingSummary]:
     """Fits the stability model (and the semantic one when `semantic_dir` is given)."""
-    from tqdm import tqdm
-
-    from drake_place.labeling.dataset_build import DatasetError, LoadDataset
-    from drake_place.learning.semantic_data import LoadSemanticData
-
     options = options or TrainingOptions()
     if semantic_dir is not None and (options.held_out_categories or options.held_out_areas):
         raise TrainingError(

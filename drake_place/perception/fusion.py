@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import open3d as o3d
 
 from drake_place.cloud import Cloud
 from drake_place.perception.preprocessing import ToOpen3d, VoxelDownsample
@@ -42,8 +43,6 @@ def FuseViews(views: Sequence[Cloud], voxel_m: float, refine_max_distance_m: flo
 
 
 def _refine(views: list[Cloud], max_distance_m: float) -> list[Cloud]:
-    import open3d as o3d
-
     registration = o3d.pipelines.registration
     fused = [views[0]]
     for view in views[1:]:

@@ -19,7 +19,9 @@ from functools import lru_cache
 import numpy as np
 
 from drake_place.cloud import Cloud, CloudError
+from drake_place.perception.model_points import SampleModelSurface
 from drake_place.perception.registration import RegisterToModel, RegistrationConfig
+from drake_place.scoring.scene_candidates import AreaCloud, ObjectCloud, ObjectFromModelCloud
 
 
 @dataclass(frozen=True)
@@ -62,8 +64,6 @@ def KnownModelsOfStation(station) -> KnownModels:
 
 @lru_cache(maxsize=64)
 def _ModelSurface(url: str, spacing_m: float, seed: int) -> Cloud:
-    from drake_place.perception.model_points import SampleModelSurface
-
     return SampleModelSurface(url, spacing_m, seed)
 
 
@@ -101,8 +101,6 @@ def KnownClouds(
     registrations) for the perceived objects `objects_W` (name -> cloud in W) and the perceived
     areas `area_names`; an object without a known model, or too small a cloud to register,
     keeps its perceived cloud."""
-    from drake_place.scoring.scene_candidates import AreaCloud, ObjectCloud, ObjectFromModelCloud
-
     config = config or KnownModelConfig()
     objects, registered = [], {}
     for name, cloud in objects_W.items():

@@ -31,8 +31,10 @@ import numpy as np
 from pydrake.common.schema import Transform
 from pydrake.geometry import Meshcat, Rgba, Role
 from pydrake.math import RigidTransform
+from pydrake.perception import BaseField, Fields, PointCloud
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraConfig
+from tqdm import tqdm
 
 from drake_place.cloud import Cloud
 from drake_place.perception.model_points import (
@@ -257,8 +259,6 @@ def PerceiveScenario(
     `progress` shows a bar over the four steps (build, areas, scans, objects) on stderr.
     Objects are scanned `scan_batch` at a time, each batch in a station of its own, so that
     the memory of the cameras' renderers stays that of one batch."""
-    from tqdm import tqdm
-
     config = config or PreprocessConfig()
     bar = tqdm(total=4, desc="perceive", unit="step", disable=not progress)
     seconds: dict[str, float] = {}
@@ -368,8 +368,6 @@ _AREA_COLOURS = [(170, 170, 170), (170, 140, 110), (120, 150, 170), (150, 170, 1
 
 def ShowSegments(meshcat: Meshcat, segments: Sequence[Segment], point_size_m: float = 0.004):
     """Draws each segment's cloud in Meshcat under /perception/KIND/NAME, one colour each."""
-    from pydrake.perception import BaseField, Fields, PointCloud
-
     counts = {OBJECT: 0, "area": 0}
     for segment in segments:
         palette = _OBJECT_COLOURS if segment.kind == OBJECT else _AREA_COLOURS

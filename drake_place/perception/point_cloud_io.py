@@ -12,6 +12,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+import open3d as o3d
 
 from drake_place.cloud import Cloud, CloudError
 from drake_place.errors import UserError
@@ -102,8 +103,6 @@ def _looks_like(path: Path, suffix: str) -> bool:
 
 
 def _read_open3d(path: Path, suffix: str) -> Cloud:
-    import open3d as o3d
-
     if not _looks_like(path, suffix):
         raise CloudFileError(f"{path}: not a {suffix[1:].upper()} point cloud (bad header)")
     try:
@@ -130,8 +129,6 @@ def _read_open3d(path: Path, suffix: str) -> Cloud:
 
 
 def _write_open3d(path: Path, cloud: Cloud) -> None:
-    import open3d as o3d
-
     if len(cloud) == 0:
         raise CloudFileError(f"{path}: cannot write an empty cloud as {path.suffix} (use .npz)")
     pcd = o3d.t.geometry.PointCloud()

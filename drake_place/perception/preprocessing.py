@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import open3d as o3d
 
 from drake_place.cloud import Cloud
 
@@ -37,8 +38,6 @@ class PreprocessConfig:
 
 def ToOpen3d(cloud: Cloud):
     """The open3d.geometry.PointCloud of `cloud` (points, colours in [0, 1], normals)."""
-    import open3d as o3d
-
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud.xyz))
     if cloud.rgb is not None:
         pcd.colors = o3d.utility.Vector3dVector(cloud.rgb.astype(np.float64) / 255.0)
@@ -111,8 +110,6 @@ def EstimateNormals(
     """The cloud with unit normals fitted to its neighbourhoods (open3d), oriented towards the
     viewpoint p_WViewpoint (the camera that saw the points) when given, else to agree with the
     cloud's existing normals, else towards +z."""
-    import open3d as o3d
-
     if len(cloud) < 3:
         return Cloud(cloud.xyz, cloud.rgb, np.tile([0.0, 0.0, 1.0], (len(cloud), 1)), cloud.labels)
     pcd = ToOpen3d(Cloud(cloud.xyz))

@@ -22,6 +22,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import open3d as o3d
 from pydrake.math import RigidTransform, RotationMatrix
 from scipy.spatial import cKDTree
 
@@ -99,8 +100,6 @@ def _visible(model_M: Cloud, X_MW: np.ndarray) -> Cloud:
 
 
 def _icp(source, model_M: Cloud, X_MW: np.ndarray, distance_m: float, iterations: int):
-    import open3d as o3d
-
     registration = o3d.pipelines.registration
     return registration.registration_icp(
         source,

@@ -16,6 +16,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_place.cloud import Cloud
+from drake_place.perception.preprocessing import ToOpen3d, VoxelDownsample
 
 OBJECT = "object"
 AREA = "area"
@@ -146,8 +147,6 @@ def SegmentGeometric(
     ...; what lies on the camera's side of each (towards p_WViewpoint if given, else the side
     with more points near the plane) is clustered into objects `object_0`, ... (largest
     first)."""
-    from drake_place.perception.preprocessing import ToOpen3d, VoxelDownsample
-
     cloud = VoxelDownsample(cloud, config.voxel_m)
     rng = np.random.default_rng(seed)
     segments = []

@@ -20,6 +20,8 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
 from drake_place.errors import UserError
 from drake_place.scoring.placement_scorer import ScorerConfig
 from drake_place.scoring.placement_verification import VerificationConfig
@@ -104,8 +106,6 @@ def LoadPipelineConfig(
     """`defaults` (else PipelineConfig()), updated by the YAML file `filename` and then by the
     inline YAML `config_text`. Raises UserError naming the file or the text and what was
     wrong."""
-    from pydrake.common.yaml import yaml_load_typed
-
     config = defaults or PipelineConfig()
     sources = []
     if filename is not None:
@@ -138,8 +138,6 @@ def _Checked(config: PipelineConfig) -> PipelineConfig:
 
 def DumpPipelineConfig(config: PipelineConfig) -> str:
     """`config` as YAML text (`LoadPipelineConfig` reads it back to an equal config)."""
-    from pydrake.common.yaml import yaml_dump_typed
-
     return yaml_dump_typed(config)
 
 

@@ -9,6 +9,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from drake_place.errors import UserError
+from drake_place.pipeline.run import RunScenario
+from drake_place.scoring.model_loading import LoadPlacementModelForUser
+from drake_place.visualization import StepThrough
 from drake_place.visualization.meshcat_session import StartMeshcat
 from drake_place.visualization.scene_view import LoadUserScenario, WriteStaticHtml
 
@@ -51,11 +55,6 @@ def RunDemo(
     """Runs the demo with the settings of `config` (a PipelineConfig; default: its defaults);
     `on_meshcat_ready(url)` is called as soon as Meshcat listens. `max_objects` keeps the
     scenario's first objects only (a quick run)."""
-    from drake_place.errors import UserError
-    from drake_place.pipeline.run import RunScenario
-    from drake_place.scoring.model_loading import LoadPlacementModelForUser
-    from drake_place.visualization import StepThrough
-
     start = time.perf_counter()
     scenario, source = LoadUserScenario(scenario_name, scenario_text)
     if only_objects is not None:

@@ -31,6 +31,7 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 
+from drake_place.perception.known_models import KnownModelsOfStation
 from drake_place.perception.perceive import SCAN_ELEVATION_DEG, ScanDistance, SurveyCameras
 from drake_place.perception.perception_system import AddPerceptionSystem, StationCameraView
 from drake_place.perception.preprocessing import PreprocessConfig
@@ -42,6 +43,8 @@ from optimization.placement_planner_system import PlacementPlanner
 from optimization.plan import Plan
 from optimization.ranked_placements import RankedPlacements
 from station.builder import MakeStation, SetSensorNoiseSeed, Station
+from station.control.controller import PickAndPlaceController
+from station.control.diagram import ConnectController
 from station.control.tasks import PickAndPlaceTask, Placement
 from station.robots import KinectCameraConfig
 from station.scenario import Scenario
@@ -244,9 +247,6 @@ def BuildPipeline(
     `config` (PipelineConfig; its `verification` None skips the PlacementVerifier, its
     `known_models` scores the station's models registered to what was perceived instead of
     the perceived clouds). `source` names the scenario in errors."""
-    from station.control.controller import PickAndPlaceController
-    from station.control.diagram import ConnectController
-
     config = config or PipelineConfig()
     seconds = {}
     start = time.perf_counter()
@@ -280,8 +280,6 @@ def BuildPipeline(
     scorer_config = RobotScorerConfig(scenario, robot, config.seed, config.scorer)
     known = None
     if config.known_models:
-        from drake_place.perception.known_models import KnownModelsOfStation
-
         known = KnownModelsOfStation(station)
     scorer = builder.AddSystem(
         PlacementScorer(

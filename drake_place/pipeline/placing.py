@@ -15,16 +15,30 @@
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.schema import Transform
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 
 from drake_place.cloud import Cloud
 from drake_place.errors import UserError
+from drake_place.learning.placement_model import DefaultModelPath, LoadPlacementModel
+from drake_place.perception.model_points import ModelGeometryError, SampleModelSurface
+from drake_place.perception.perceive import PerceiveScenario
 from drake_place.perception.point_cloud_io import IsCloudFile, ReadCloud
+from drake_place.perception.preprocessing import EstimateNormals, PreprocessConfig
+from drake_place.pipeline.planning import PlanToJson, SolveRanked
+from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig, TopPlacements
 from drake_place.scoring.scene_candidates import AreaCloud, ObjectCloud, ObjectFromModelCloud
+from station.generators.mesh_models import IsMeshFile, MakeMeshModel, MeshModelError
+from station.robots import KinectCameraConfig
+from station.scenario import ObjectInstance, Scenario, ScenarioError
+from station.sensors import LookAtPose, WorldCameraConfig
 
 MODEL_SUFFIXES = (".sdf", ".urdf", ".xml")
 # Object cloud spacing (m) of perfect clouds; area clouds are sampled coarser.
@@ -66,8 +80,6 @@ def ResolveUserFiles(
     (kg/m^3), or the mass (kg) of `masses_kg` given for it (in order of `paths`; fewer masses
     leave the rest at `density`). Raises UserError naming the file and the flag (`what`) when
     it is missing, of an unknown type, or a mass is given for a file that is not a mesh."""
-    from station.generators.mesh_models import IsMeshFile, MakeMeshModel, MeshModelError
-
     paths = [Path(p) for p in paths]
     if len(masses_kg) > len(paths):
         raise UserError(f"{len(masses_kg)} --mass for {len(paths)} {what}")
@@ -104,8 +116,6 @@ def ResolveUserFiles(
 def ParsePose(text: str, what: str) -> np.ndarray:
     """A 4x4 pose from 'x y z' (m) or 'x y z roll pitch yaw' (m, deg; SDFormat's fixed-axis
     roll-pitch-yaw)."""
-    from pydrake.math import RigidTransform, RollPitchYaw
-
     try:
         values = [float(v) for v in text.replace(",", " ").split()]
     except ValueError as e:
@@ -119,8 +129,6 @@ def ParsePose(text: str, what: str) -> np.ndarray:
 
 
 def _sample_model(item: UserFile, spacing_m: float, seed: int, package_xmls) -> Cloud:
-    from drake_place.perception.model_points import ModelGeometryError, SampleModelSurface
-
     try:
         return SampleModelSurface(str(item.model_path), spacing_m, seed, package_xmls)
     except ModelGeometryError as e:
@@ -128,8 +136,6 @@ def _sample_model(item: UserFile, spacing_m: float, seed: int, package_xmls) -> 
 
 
 def _read_cloud(item: UserFile) -> Cloud:
-    from drake_place.perception.preprocessing import EstimateNormals, PreprocessConfig
-
     cloud = ReadCloud(item.path, min_points=5)
     if cloud.normals is None:
         config = PreprocessConfig()
@@ -174,15 +180,6 @@ def PerceivedClouds(
 ) -> tuple[list[ObjectCloud], list[AreaCloud]]:
     """Clouds from the simulated noisy Kinect: every model object scanned from `num_views`
     views, every model area seen by one camera looking at it (cloud files are used as read)."""
-    from pydrake.common.schema import Transform
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
-
-    from drake_place.perception.perceive import PerceiveScenario
-    from station.robots import KinectCameraConfig
-    from station.scenario import ObjectInstance, Scenario, ScenarioError
-    from station.sensors import LookAtPose, WorldCameraConfig
-
     scenario = Scenario()
     scenario.random_seed = seed
     scenario.robot.kind = "none"
@@ -267,8 +264,6 @@ def PlaceClouds(
     """Scores placements of `objects` on `areas` and returns the `place` JSON: one object, its
     `top` ranked placements; several, the placement program's plan (rank 1 per object) followed
     by each object's other ranked placements, and the plan's bookkeeping under "plan"."""
-    from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig, TopPlacements
-
     if not objects or not areas:
         raise UserError("place needs at least one --object and one --area")
     several = len(objects) > 1
@@ -292,7 +287,6 @@ def PlaceClouds(
     if not several:
         out["placements"] = TopPlacements(ranked, objects[0].name, top)
         return out
-    from drake_place.pipeline.planning import PlanToJson, SolveRanked
 
     plan = SolveRanked(ranked, solver=solver, top_k=top_k, allow_unplaced=allow_unplaced)
     placements = []
@@ -358,10 +352,6 @@ def PlaceObjects(
     the placement program's plan first, rank 1 per object), "seconds", "num_scored", and
     "plan" for several objects. Poses are of the object's model frame (a cloud's own frame),
     in W."""
-    import tempfile
-
-    from drake_place.learning.placement_model import DefaultModelPath, LoadPlacementModel
-
     model = model if model is not None else LoadPlacementModel(DefaultModelPath())
     given_objects = [o for o in objects if isinstance(o, ObjectCloud)]
     given_areas = [a for a in areas if isinstance(a, AreaCloud)]

@@ -8,8 +8,15 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_place.errors import UserError
+from drake_place.perception.perceive import PerceiveScenario
+from drake_place.perception.preprocessing import VoxelDownsample
+from drake_place.perception.segmentation import AREA, OBJECT
+from drake_place.pipeline.config import PipelineConfig
+from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig
+from drake_place.scoring.scene_candidates import AreaCloud, ObjectCloud
 from optimization.plan import PlacementInfeasibleError, Plan
 from optimization.ranked_placements import RankedPlacements
 from optimization.solve_placement import SOLVERS, SolvePlacement
@@ -44,8 +51,6 @@ def SolveRanked(
 
 
 def _quaternion_wxyz(R: np.ndarray) -> list[float]:
-    from pydrake.math import RotationMatrix
-
     q = RotationMatrix(R).ToQuaternion()
     return [float(q.w()), float(q.x()), float(q.y()), float(q.z())]
 
@@ -112,15 +117,6 @@ def PlanScenario(
     their model frames, whose start poses the scenario gives. `config.workers` local
     processes, or the dask cluster at `config.scheduler`, score the objects in parallel (the
     same plan). No robot reach limit: every area is scored."""
-    from pydrake.math import RigidTransform
-
-    from drake_place.perception.perceive import PerceiveScenario
-    from drake_place.perception.preprocessing import VoxelDownsample
-    from drake_place.perception.segmentation import AREA, OBJECT
-    from drake_place.pipeline.config import PipelineConfig
-    from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig
-    from drake_place.scoring.scene_candidates import AreaCloud, ObjectCloud
-
     config = config or PipelineConfig()
     seed = config.seed
     seconds: dict[str, float] = {}

@@ -13,9 +13,12 @@ from pathlib import Path
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
+from drake_place.perception.segmentation import OBJECT
 from drake_place.pipeline.config import PipelineConfig
 from drake_place.pipeline.diagram import BuildPipeline, PipelineDiagram
 from optimization.plan import Plan
+from station.builder import StopPerceptionRendering
+from station.control.placement_outcome import MeasureOutcome
 
 
 @dataclass
@@ -79,9 +82,6 @@ def RunScenario(
     receives the diagram's Graphviz. `step` (visualization.StepThrough or None) pauses after
     each stage. Timings come from the pipeline's `scoring_report` and `verification_report`
     output ports."""
-    from station.builder import StopPerceptionRendering
-    from station.control.placement_outcome import MeasureOutcome
-
     config = config or PipelineConfig()
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -153,8 +153,6 @@ def VerificationReportOf(diagram, context):
 def CandidateCounts(diagram, context) -> dict[str, dict]:
     """Per object of the scenario's segments: {perceived, scored, verified} (direct
     candidates of the scorer and of the verifier)."""
-    from drake_place.perception.segmentation import OBJECT
-
     segments = diagram.GetOutputPort("segments").Eval(context).segments
     perceived = {s.name for s in segments if s.kind == OBJECT}
     counts: dict[str, dict] = {}

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.math import RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 from tqdm import tqdm
 
@@ -34,6 +35,11 @@ from drake_place.features.stability_features import (
     StabilityFeatureComputer,
     StabilityParams,
 )
+from drake_place.perception.known_models import KnownClouds
+from drake_place.perception.perception_system import PerceivedScene
+from drake_place.perception.preprocessing import VoxelDownsample
+from drake_place.perception.segmentation import AREA, OBJECT
+from drake_place.pipeline.task_runner import TaskRunner
 from drake_place.scoring.config_parameter import ConfigInContext
 from drake_place.scoring.scene_candidates import (
     AreaCloud,
@@ -257,8 +263,6 @@ def _ScoreDirectInParallel(
 ) -> tuple[list[dict], int]:
     """`_ScoreDirect` of all objects: in this process, or a share of the objects per task on
     `workers` local processes or a dask `scheduler`. Adds each task's seconds to `seconds`."""
-    from drake_place.pipeline.task_runner import TaskRunner
-
     indices = list(range(len(objects)))
     if (workers <= 1 and not scheduler) or len(objects) < 2:
         rows, task_seconds, n = _ScoreDirect(
@@ -516,8 +520,6 @@ def TopPlacements(ranked: RankedPlacements, object_name: str, n: int = 5) -> lis
     """The `n` best direct placements of one object over all areas, best first: dicts with
     object, base, rank, score (total log-potential), stability, semantic, translation and
     quaternion_wxyz of the object's model frame in W, and configuration."""
-    from pydrake.math import RotationMatrix
-
     problem = ranked.problem
     i = problem.object_names.index(object_name)
     rows = np.flatnonzero(problem.direct.object_index == i)
@@ -592,7 +594,6 @@ class PlacementScorer(ConfigInContext, LeafSystem):
         known_config=None,
     ):
         super().__init__()
-        from drake_place.perception.perception_system import PerceivedScene
 
         # Read-only after construction: the model, the known models and the start poses.
         self._voxel_m = voxel_m
@@ -638,16 +639,11 @@ class PlacementScorer(ConfigInContext, LeafSystem):
         return ScoringReport(dict(result.seconds), result.num_scored, dict(result.registrations))
 
     def _CalcScoring(self, context, value) -> None:
-        from drake_place.perception.preprocessing import VoxelDownsample
-        from drake_place.perception.segmentation import AREA, OBJECT
-
         object_segments = self._objects_port.Eval(context).segments
         area_segments = self._areas_port.Eval(context).segments
         config = self.GetConfig(context)
         registrations = {}
         if self._known is not None:
-            from drake_place.perception.known_models import KnownClouds
-
             objects, areas, registrations = KnownClouds(
                 {s.name: s.cloud for s in object_segments if s.kind == OBJECT},
                 [s.name for s in area_segments if s.kind == AREA],

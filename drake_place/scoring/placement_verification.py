@@ -29,8 +29,11 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from drake_place.labeling.stability_test import StabilityTester, WeldedModel
 from drake_place.scoring.config_parameter import ConfigInContext
 from optimization.ranked_placements import RankedPlacements
+from station.control.controller import ObjectAssets
+from station.control.place_reachability import ReachabilityChecker
 
 
 @dataclass
@@ -83,9 +86,6 @@ class StationChecks:
     stability in a simulation of its static models (areas and furniture)."""
 
     def __init__(self, scenario, seed: int = 0):
-        from station.control.controller import ObjectAssets
-        from station.control.place_reachability import ReachabilityChecker
-
         self._assets = ObjectAssets(scenario)
         self.reach = ReachabilityChecker(scenario, self._assets, seed=seed)
         self._static = _StaticModels(self.reach.scene, scenario)
@@ -105,8 +105,6 @@ class StationChecks:
         return self.reach.CheckDirection(name, X_WM)
 
     def Stable(self, name: str, X_WM: np.ndarray):
-        from drake_place.labeling.stability_test import StabilityTester
-
         if name not in self._testers:
             asset = self._assets[name]
             extent = float(np.linalg.norm(np.subtract(asset.bbox_max, asset.bbox_min)))
@@ -119,8 +117,6 @@ class StationChecks:
 def _StaticModels(scene, scenario) -> list:
     """Every model the scenario's directives add (areas, furniture, the ground), welded where
     the station has it."""
-    from drake_place.labeling.stability_test import WeldedModel
-
     plant, context = scene.plant, scene.plant_context
     models = []
     for directive in scenario.directives:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from drake_place.candidates.hanging_placements import SampleHangingPlacements
 from drake_place.candidates.sampling import (
     NUM_CONFIGURATIONS,
     CandidateSet,
@@ -193,8 +194,6 @@ def SampleDirect(
     hung = None
     base = area.fine_cloud_W if area.fine_cloud_W is not None else area.cloud_W
     if hanging and obj.cloud_O.normals is not None and base.normals is not None:
-        from drake_place.candidates.hanging_placements import SampleHangingPlacements
-
         configuration, X_WO = SampleHangingPlacements(
             obj.cloud_O, base, configurations=configurations, seed=seed
         )

@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydrake.geometry import Meshcat, Rgba
 from pydrake.math import RigidTransform
+from pydrake.perception import BaseField, Fields, PointCloud
+from scipy.spatial import QhullError
 
 if TYPE_CHECKING:
     from drake_place.cloud import Cloud
@@ -117,8 +119,6 @@ def ScoreColours(scores: np.ndarray) -> np.ndarray:
 def _SetPoints(
     meshcat: Meshcat, path: str, xyz: np.ndarray, rgb: tuple[int, int, int], point_size_m: float
 ) -> None:
-    from pydrake.perception import BaseField, Fields, PointCloud
-
     pc = PointCloud(len(xyz), Fields(BaseField.kXYZs | BaseField.kRGBs))
     pc.mutable_xyzs()[:] = np.asarray(xyz, dtype=np.float32).T
     pc.mutable_rgbs()[:] = np.tile(np.asarray(rgb, dtype=np.uint8)[:, None], len(xyz))
@@ -153,7 +153,6 @@ class _Ghost:
     @staticmethod
     def Of(cloud_O: Cloud) -> _Ghost:
         import trimesh
-        from scipy.spatial import QhullError
 
         xyz = cloud_O.xyz
         try:

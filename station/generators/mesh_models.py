@@ -22,6 +22,7 @@ the model frame is the mesh's frame. The body is named `body`, like the library'
 from __future__ import annotations
 
 import hashlib
+import json
 import logging
 import math
 from dataclasses import dataclass
@@ -257,8 +258,6 @@ def _CachedConvexPieces(mesh, out_dir: Path, threshold: float, max_convex_hulls:
     """The mesh's convex pieces [(vertices, faces)] and how they were made ("mesh": it is
     convex; "coacd"; "hull": CoACD failed), as read from `out_dir`; made and written there
     first (with the visual mesh) when missing, so a first run and a cached one agree."""
-    import json
-
     import trimesh
 
     done = out_dir / "pieces.json"

@@ -6,6 +6,7 @@ so the generated models share one shape. Lengths in m, masses in kg, angles in r
 
 from __future__ import annotations
 
+import xml.dom.minidom
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -252,8 +253,6 @@ def model(name: str, body: str, comment: str = "", static: bool = False) -> str:
 
 def pretty(xml_text: str) -> str:
     """Indents XML text for people to read."""
-    import xml.dom.minidom
-
     dom = xml.dom.minidom.parseString(xml_text)
     lines = dom.toprettyxml(indent="  ").splitlines()
     return "\n".join(line for line in lines[1:] if line.strip())

@@ -11,6 +11,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from scipy import ndimage
 
 from station.generators.library import Library
 from station.scenes.scene_specs import SceneSpec, _footprint
@@ -73,8 +74,6 @@ def _Unreachable(
     room [-half, half]^2, CHASSIS_RADIUS_M clear of every obstacle and of the room's sides,
     connected (8-neighbours) to the start (where the base stands anyway), within STANDOFF_M of
     the target's footprint."""
-    from scipy import ndimage
-
     n = int(math.ceil(2 * half_size_m / GRID_M)) + 1
     ticks = -half_size_m + GRID_M * np.arange(n)
     x, y = np.meshgrid(ticks, ticks, indexing="ij")
