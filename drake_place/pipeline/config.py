@@ -13,10 +13,13 @@ what it changes, and unknown keys are errors:
 `drake-place run|demo|solve|experiment` take `--config FILE` and `--config-text '{...}'` (inline
 YAML applied on top of the file); their own flags (`--seed`, `--solver`, ...) are applied last.
 `BuildPipeline`, `RunScenario`, `PlanScenario` and the experiments take it whole.
+
+The nested configs (ScorerConfig, VerificationConfig, MotionSettings) live in modules without
+`from __future__ import annotations`: `yaml_load_typed` reads each field's type as it is, and a
+string annotation is not a type.
 """
 
 import dataclasses
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,20 +29,6 @@ from drake_place.errors import UserError
 from drake_place.scoring.placement_scorer import ScorerConfig
 from drake_place.scoring.placement_verification import VerificationConfig
 from station.control.controller import MotionSettings
-
-
-def _ResolveFieldTypes(cls: type) -> type:
-    """Replaces the string annotations of dataclass `cls`'s fields (modules with `from
-    __future__ import annotations`) by the types they name: Drake's `yaml_load_typed` reads
-    `dataclasses.Field.type` as it is."""
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        f.type = hints[f.name]
-    return cls
-
-
-for _nested in (ScorerConfig, VerificationConfig, MotionSettings):
-    _ResolveFieldTypes(_nested)
 
 
 @dataclass

@@ -9,8 +9,6 @@ placement program (optimization.placement_planner_system.PlacementPlanner) takes
 `PlacementScorer` is the same as a LeafSystem between perception and the planner.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import logging
 import time

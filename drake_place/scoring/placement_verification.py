@@ -19,8 +19,6 @@ known to work). The scorer's own scores are unchanged: verification only removes
 `PlacementVerifier` is the same as a Drake system between the scorer and the planner.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import time
 from dataclasses import dataclass, field

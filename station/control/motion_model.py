@@ -15,8 +15,6 @@ call to the next:
 Frames: W world, G gripper frame, O object body frame.
 """
 
-from __future__ import annotations
-
 import copy
 import dataclasses
 from collections.abc import Mapping, Sequence
