@@ -84,3 +84,27 @@ def open_box_model(tmp_path_factory):
     model = MakeMeshModel(path, folder / "cache", density_kg_per_m3=800.0)
     assert np.isfinite(model.mass_kg)
     return mesh, path, folder / "cache", model
+
+
+@pytest.fixture(scope="module")
+def library():
+    from station.generators.library import LoadLibrary
+
+    return LoadLibrary()
+
+
+@pytest.fixture(scope="module")
+def panda_scenario():
+    """PANDA before a table with a mug, a box and a bowl (test_motion.PandaScene)."""
+    from test_motion import PandaScene
+
+    from station.scenario import LoadScenario
+
+    return LoadScenario(scenario_text=PandaScene(["mug_1", "box_4", "bowl_3"]))
+
+
+@pytest.fixture(scope="module")
+def panda_scene(panda_scenario):
+    from station.control.planning_scene import PlanningScene
+
+    return PlanningScene(panda_scenario)

@@ -10,25 +10,8 @@ from test_motion import OnTable, PandaScene
 
 from station.control.controller import MotionSettings, PickAndPlaceController
 from station.control.grasps import PARALLEL, GraspCandidates
-from station.control.planning_scene import PlanningScene
 from station.control.tasks import PickAndPlaceTask, Placement, TaskLog
-from station.generators.library import LoadLibrary
 from station.scenario import LoadScenario
-
-
-@pytest.fixture(scope="module")
-def library():
-    return LoadLibrary()
-
-
-@pytest.fixture(scope="module")
-def panda_scenario():
-    return LoadScenario(scenario_text=PandaScene(["mug_1", "box_4", "bowl_3"]))
-
-
-@pytest.fixture(scope="module")
-def panda_scene(panda_scenario):
-    return PlanningScene(panda_scenario)
 
 
 @pytest.fixture(scope="module")

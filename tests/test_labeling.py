@@ -9,16 +9,10 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from drake_place.labeling.preference_labels import LabelPreference, PositiveLabel
 from drake_place.labeling.stability_test import StabilityTester, WeldedModel
 from station.generators import area_models
-from station.generators.library import LoadLibrary
 
 
 def _X(rpy_deg, p):
     return RigidTransform(RollPitchYaw(np.deg2rad(rpy_deg)), p).GetAsMatrix4()
-
-
-@pytest.fixture(scope="module")
-def library():
-    return LoadLibrary()
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from drake_place.visualization.scene_view import HoldRobot
 from station.builder import MakeStation
 from station.drop_test import DropObjects
 from station.generators import area_models, object_models
-from station.generators.library import MODELS_DIR, LoadLibrary, LoadPreferences, generated_files
+from station.generators.library import MODELS_DIR, LoadPreferences, generated_files
 from station.parsing import MakeParser
 from station.scenario import LoadScenario
 from station.scenes.paper_scenes import SCENARIOS_DIR, SCENES
@@ -57,11 +57,6 @@ PAPER_CATEGORIES = {
     "shoe",
     "toy",
 }
-
-
-@pytest.fixture(scope="module")
-def library():
-    return LoadLibrary()
 
 
 def test_library_counts_match_the_paper(library):

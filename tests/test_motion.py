@@ -77,21 +77,6 @@ def OnTable(x: float, y: float, yaw_deg: float = 0.0) -> RigidTransform:
     return RigidTransform(RollPitchYaw(0, 0, np.deg2rad(yaw_deg)), [x, y, TABLE_TOP_M + 0.002])
 
 
-@pytest.fixture(scope="module")
-def library():
-    return LoadLibrary()
-
-
-@pytest.fixture(scope="module")
-def panda_scenario():
-    return LoadScenario(scenario_text=PandaScene(["mug_1", "box_4", "bowl_3"]))
-
-
-@pytest.fixture(scope="module")
-def panda_scene(panda_scenario):
-    return PlanningScene(panda_scenario)
-
-
 # ---- Grasps. ----
 
 

@@ -16,7 +16,6 @@ from drake_place.commands import scenes as scenes_command
 from drake_place.evaluation.scene_experiments import _Load
 from drake_place.visualization.scene_view import HoldRobot
 from station.builder import MakeStation
-from station.generators.library import LoadLibrary
 from station.scenes.polar_reach import STANDOFF_M, CheckReach, WorldFootprints
 from station.scenes.random_scenes import (
     SCENE_KINDS,
@@ -29,11 +28,6 @@ from station.scenes.scene_specs import AreaPlacement, SceneSpec, _check_layout, 
 
 # Seeds the shipped scenes never used (they use 0) and the generator was not tuned on.
 SEEDS = range(1000, 1008)
-
-
-@pytest.fixture(scope="module")
-def library():
-    return LoadLibrary()
 
 
 @pytest.fixture(scope="module")
