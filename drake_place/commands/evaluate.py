@@ -25,13 +25,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "experiment",
         metavar="EXPERIMENT",
-        choices=(*TABLES, "features", "ilp-scale", "semantic-audit"),
+        choices=(*TABLES, "features", "ilp-scale", "semantic-audit", "pose-accuracy"),
         help="table1 (feature ablation, SESO), table2 (baselines, SESO, NENO), table5 (raw "
         "clouds), table6 (semantic area selection); features (the shared-sparsity stability "
         "model's weights per feature, of --model); ilp-scale (solve time and gap against the "
         "number of objects, from --bench-json); semantic-audit (a model's semantic scores of "
         "every (object, area) pair of --scenes on perceived and on exact clouds, beside the "
-        "preference grades)",
+        "preference grades); pose-accuracy (the vertical error of the top placement on the "
+        "simulated Kinect's clouds, against the exact models, for every pair of --spec)",
     )
     parser.add_argument("--json", type=Path, default=None, help="write the rows as JSON here")
     parser.add_argument("--markdown", type=Path, default=None, help="write the page here")
@@ -83,6 +84,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="a second model scored on the same perceived clouds (labelled 'compare')",
     )
+    poses = parser.add_argument_group("pose-accuracy")
+    poses.add_argument(
+        "--spec",
+        default=None,
+        help="the dataset spec whose (object, area) pairs are measured (default single_object); "
+        "the model from --model, the seed from --seed",
+    )
     scale = parser.add_argument_group("ilp-scale")
     scale.add_argument(
         "--bench-json",
@@ -107,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
         written = _ilp_scale(args)
     elif args.experiment == "semantic-audit":
         written = _semantic_audit(args)
+    elif args.experiment == "pose-accuracy":
+        written = _pose_accuracy(args)
     else:
         written = _table(args)
     for path in (written.json, written.markdown, written.plot, written.bars):
@@ -126,11 +136,13 @@ def _check_options(args: argparse.Namespace) -> None:
         "--bench-json": args.bench_json is not None,
         "--scenes": args.scenes is not None,
         "--compare-model": args.compare_model is not None,
+        "--spec": args.spec is not None,
     }
     allowed = {
         "features": {"--model"},
         "ilp-scale": {"--bench-json"},
         "semantic-audit": {"--model", "--dataset", "--seed", "--scenes", "--compare-model"},
+        "pose-accuracy": {"--model", "--seed", "--spec"},
     }.get(args.experiment, {"--dataset", "--seed", "--from-json"})
     for option, present in given.items():
         if present and option not in allowed:
@@ -140,7 +152,7 @@ def _check_options(args: argparse.Namespace) -> None:
     if args.experiment == "ilp-scale" and args.bench_json is None:
         raise UserError("ilp-scale: give the benchmark's JSON lines with --bench-json FILE")
     nothing = args.json is None and args.markdown is None and args.plots is None
-    if args.experiment in ("features", "ilp-scale", "semantic-audit") and nothing:
+    if args.experiment in ("features", "ilp-scale", "semantic-audit", "pose-accuracy") and nothing:
         raise UserError(f"{args.experiment}: nothing to write; give --json, --markdown or --plots")
 
 
@@ -228,4 +240,38 @@ def _semantic_audit(args: argparse.Namespace):
         args.markdown.parent.mkdir(parents=True, exist_ok=True)
         args.markdown.write_text(page)
     print(page)
+    return WrittenOutputs(args.json, args.markdown, None, None)
+
+
+def _pose_accuracy(args: argparse.Namespace):
+    from drake_place.errors import UserError
+    from drake_place.evaluation.pose_accuracy import PoseAccuracyConfig, RunPoseAccuracy
+    from drake_place.evaluation.results import WrittenOutputs
+    from drake_place.io.json_output import WriteJson
+    from drake_place.labeling.dataset_build import ResolvePairs
+    from drake_place.labeling.dataset_spec import DatasetSpecError, LoadDatasetSpec
+    from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from station.generators.library import LoadLibrary
+
+    try:
+        spec = LoadDatasetSpec(args.spec or "single_object")
+    except DatasetSpecError as e:
+        raise UserError(str(e)) from e
+    library = LoadLibrary()
+    pairs = [(p.object, p.area) for p in ResolvePairs(spec)]
+    model = LoadPlacementModelForUser(args.model)
+    result = RunPoseAccuracy(pairs, model, library, PoseAccuracyConfig(seed=args.seed))
+    result["spec"] = {"name": spec.name, "digest": spec.digest()}
+    summary = result["summary"]
+    page = (
+        f"pose accuracy on {summary['measured']} of {summary['pairs']} pairs of {spec.name}: "
+        f"{summary['within_bounds']} within +5 / -2 mm; error quantiles (mm) "
+        f"{summary['quantiles_mm']}\n"
+    )
+    if args.json is not None:
+        WriteJson(args.json, result)
+    if args.markdown is not None:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
+        args.markdown.write_text(page)
+    print(page, end="")
     return WrittenOutputs(args.json, args.markdown, None, None)

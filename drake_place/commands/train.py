@@ -61,6 +61,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=training.DEFAULT_SEMANTIC_KERNEL,
         help=f"semantic SVM kernel (default {training.DEFAULT_SEMANTIC_KERNEL})",
     )
+    parser.add_argument(
+        "--semantic-perceived-views",
+        type=int,
+        default=0,
+        help="the semantic model also learns from this many views of every object and area "
+        "as a scene's cameras see them (simulated Kinect; cached beside the dataset; default 0)",
+    )
     parser.add_argument("--C", type=float, default=training.DEFAULT_C, help="stability slack C")
     parser.add_argument(
         "--semantic-C", type=float, default=training.DEFAULT_SEMANTIC_C, help="semantic slack C"
@@ -122,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
         TrainingOptions,
         TrainPlacementModel,
     )
+    from drake_place.perception.asset_views import VIEW_AZIMUTHS_DEG
 
     if args.model == "shared" and args.kernel != "linear":
         raise UserError("--kernel poly: the shared-sparsity model is linear only")
@@ -129,6 +137,11 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--workers {args.workers}: expected at least 1")
     if args.max_rows_per_task is not None and args.max_rows_per_task < 2:
         raise UserError(f"--max-rows-per-task {args.max_rows_per_task}: expected at least 2")
+    if not 0 <= args.semantic_perceived_views <= len(VIEW_AZIMUTHS_DEG):
+        raise UserError(
+            f"--semantic-perceived-views {args.semantic_perceived_views}: expected 0.."
+            f"{len(VIEW_AZIMUTHS_DEG)}"
+        )
     CheckWritable(args.out, "--out")
     CheckWritable(args.json)
     options = TrainingOptions(
@@ -144,6 +157,7 @@ def run(args: argparse.Namespace) -> int:
         semantic_kernel=args.semantic_kernel,
         semantic_C=args.semantic_C,
         calibrate=args.calibrate,
+        semantic_perceived_views=args.semantic_perceived_views,
     )
     try:
         stability_dir = ResolveDataset(

@@ -11,7 +11,10 @@ Columns per pair:
   clouds: each model sampled on its own, at its own origin), with the model-frame base height
   the training pairs have;
 - `exact_scene_height`: the exact clouds with the area's height in the scene (its perceived
-  median z), which separates the cloud's shape from where the area stands.
+  median z), which separates the cloud's shape from where the area stands;
+- `perceived_object`: the perceived object on the exact area (its training height), and
+  `perceived_area`: the exact object on the perceived area (its perceived height), which tell
+  which of the two clouds' perception breaks the scores.
 
 Per scene: the AUC of each column against "semantically correct" (grade >= 2), the fraction of
 objects whose best-scoring area is correct, and the fraction whose best area is graded 0.
@@ -25,9 +28,10 @@ from pathlib import Path
 import numpy as np
 from sklearn.metrics import roc_auc_score
 
+from drake_place.features.semantic_features import GroupSizes
 from drake_place.io.json_output import RunRecord
 from drake_place.learning import DefaultModelPath
-from drake_place.learning.semantic_data import LoadSemanticClouds, PairFeatures
+from drake_place.learning.semantic_data import LoadSemanticClouds, PairFeatures, _Histogram
 from drake_place.perception.perceive import PerceiveScenario
 from drake_place.perception.preprocessing import VoxelDownsample
 from drake_place.perception.segmentation import AREA, OBJECT
@@ -36,7 +40,7 @@ from drake_place.scoring.model_loading import LoadPlacementModelForUser
 from drake_place.visualization.scene_view import LoadUserScenario
 from station.generators.library import LoadLibrary
 
-COLUMNS = ("perceived", "exact", "exact_scene_height")
+COLUMNS = ("perceived", "exact", "exact_scene_height", "perceived_object", "perceived_area")
 
 
 def _AssetOf(file_url: str) -> str:
@@ -103,11 +107,29 @@ def AuditScene(
                 model.semantic_params,
             )
             values["exact"] = float(model.SemanticLogPotential(x)[0])
+            exact_object, exact_area = (
+                _CloudFeatures(exact_clouds, model, object_assets[obj]),
+                (_CloudFeatures(exact_clouds, model, area_assets[area])),
+            )
+            if obj in perceived:
+                x_mixed = extractor.Combine(perceived[obj], exact_area, x[0, -1])
+                values["perceived_object"] = float(model.SemanticLogPotential(x_mixed[None])[0])
             if area in heights:
+                x_mixed = extractor.Combine(exact_object, perceived[area], heights[area])
+                values["perceived_area"] = float(model.SemanticLogPotential(x_mixed[None])[0])
                 x[0, -1] = heights[area]
                 values["exact_scene_height"] = float(model.SemanticLogPotential(x)[0])
             row["models"][label] = values
     return list(rows.values())
+
+
+def _CloudFeatures(clouds, model, name: str):
+    """The per-cloud semantic features (200) of one exact cloud of the semantic dataset."""
+    sizes = GroupSizes(model.semantic_params.zernike_order, model.semantic_params.n_words)
+    k = clouds.Index(name)
+    geometry = clouds.geometry[k]
+    words = _Histogram(clouds.signatures[k], model.vocabulary)
+    return np.concatenate([geometry[: sizes["zernike"]], words, geometry[sizes["zernike"] :]])
 
 
 def Summarise(rows: Sequence[dict], label: str) -> dict[str, dict]:
@@ -116,7 +138,7 @@ def Summarise(rows: Sequence[dict], label: str) -> dict[str, dict]:
     it scored."""
     out = {}
     for column in COLUMNS:
-        scored = [(r, r["models"][label][column]) for r in rows]
+        scored = [(r, r["models"][label].get(column)) for r in rows]
         scored = [(r, v) for r, v in scored if v is not None]
         correct = np.array([r["grade"] >= 2 for r, _ in scored])
         values = np.array([v for _, v in scored])

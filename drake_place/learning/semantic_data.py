@@ -16,6 +16,13 @@ from the clouds of its objects and areas, computed here:
   cloud's word histogram is computed from its cached signatures (for clouds of more than
   `MAX_SIGNATURES` points, a random sample of them estimates the histogram).
 
+Perceived views (`perceived_views` V > 0, issue 21): every object and area is also seen as a
+scene's cameras see it (`perception.asset_views`: areas through their survey Kinect from V robot
+positions, objects scanned V times, each with its own noise), and each pair gains V rows, view v
+of the object on view v of the area, graded as the exact pair. Their parts are cached beside the
+exact ones (`perceived/NAME@viewV.npz`) and their signatures join the vocabulary's k-means. The
+perceived clouds are named `NAME@viewV` in `SemanticClouds`.
+
 For leave-one-out evaluation call `SemanticFeatures(dir, train_objects=[...])` (or
 `train_areas=[...]` when areas are held out) per fold: only the vocabulary is refitted, on the
 training clouds, from the cache. `SemanticFeatures` with both None fits it on every object and
@@ -199,8 +206,10 @@ def LoadSemanticClouds(
     cache: bool = True,
     params: SemanticParams | None = None,
     progress: bool = False,
+    perceived_views: int = 0,
 ) -> tuple[dict, SemanticClouds]:
-    """The manifest of a semantic dataset and its clouds' cached parts (computed when missing)."""
+    """The manifest of a semantic dataset and its clouds' cached parts (computed when missing),
+    with `perceived_views` perceived views of every asset after the exact clouds."""
     from station.generators.library import LoadLibrary
 
     params = params or SemanticParams()
@@ -236,13 +245,86 @@ def LoadSemanticClouds(
         geometry.append(parts[0])
         heights.append(parts[1])
         signatures.append(parts[2])
+    names = [a[0] for a in assets]
+    is_area = [a[2] for a in assets]
+    if perceived_views > 0:
+        for name, area, parts in _PerceivedParts(
+            manifest, library, cache_dir, params, seed, perceived_views, progress
+        ):
+            names.append(name)
+            is_area.append(area)
+            geometry.append(parts[0])
+            heights.append(parts[1])
+            signatures.append(parts[2])
     return manifest, SemanticClouds(
-        names=[a[0] for a in assets],
-        is_area=np.array([a[2] for a in assets]),
+        names=names,
+        is_area=np.array(is_area),
         geometry=np.array(geometry),
         base_height_m=np.array(heights),
         signatures=signatures,
     )
+
+
+def PerceivedName(name: str, view: int) -> str:
+    """The name of view `view` of asset `name` in SemanticClouds."""
+    return f"{name}@view{view}"
+
+
+def _PerceivedParts(manifest, library, cache_dir: Path, params, seed: int, views: int, progress):
+    """(perceived name, is area, parts) of every view of the dataset's assets, from the cache
+    or perceived now (the missing ones only; the perceptions are grouped as in asset_views)."""
+    from drake_place.perception.asset_views import PerceiveAreaViews, PerceiveObjectViews
+
+    folder = cache_dir / "perceived"
+    folder.mkdir(parents=True, exist_ok=True)
+    missing_marker = folder / "missing.json"
+    missed = set(json.loads(missing_marker.read_text())) if missing_marker.is_file() else set()
+
+    def cached(name: str):
+        path = folder / f"{name}.npz"
+        if not path.is_file():
+            return None
+        try:
+            with np.load(path) as data:
+                return data["geometry"], float(data["base_height_m"]), data["signatures"]
+        except (OSError, KeyError, ValueError):
+            return None
+
+    kinds = [("object", manifest["objects"], False), ("area", manifest["areas"], True)]
+    for kind, names, is_area in kinds:
+        wanted = [(n, v) for n in names for v in range(views)]
+        todo = [(n, v) for n, v in wanted if PerceivedName(n, v) not in missed]
+        todo = [(n, v) for n, v in todo if cached(PerceivedName(n, v)) is None]
+        if todo:
+            assets = [
+                (library.areas if is_area else library.objects)[n]
+                for n in dict.fromkeys(n for n, _ in todo)
+            ]
+            perceive = PerceiveAreaViews if is_area else PerceiveObjectViews
+            seen = set()
+            bar = tqdm(total=len(todo), desc=f"perceived {kind}s", disable=not progress)
+            for name, view, cloud in perceive(assets, views, seed):
+                key = PerceivedName(name, view)
+                seen.add(key)
+                if (name, view) not in todo:
+                    continue
+                parts = CloudParts(
+                    cloud, params, is_area=is_area, seed=CloudSeed(seed, key), what=key
+                )
+                AtomicSavez(
+                    folder / f"{key}.npz",
+                    geometry=parts[0],
+                    base_height_m=parts[1],
+                    signatures=parts[2],
+                )
+                bar.update()
+            bar.close()
+            missed |= {PerceivedName(n, v) for n, v in todo} - seen
+            missing_marker.write_text(json.dumps(sorted(missed)))
+        for name, view in wanted:
+            parts = cached(PerceivedName(name, view))
+            if parts is not None:
+                yield PerceivedName(name, view), is_area, parts
 
 
 def FitVocabulary(
@@ -319,6 +401,8 @@ class SemanticData:
     feature_names: list[str]
     vocabulary: FpfhVocabulary
     params: SemanticParams
+    # (n,) -1 for the exact clouds' pair, else the perceived view of both clouds.
+    view: np.ndarray | None = None
 
     @property
     def correct(self) -> np.ndarray:
@@ -335,11 +419,18 @@ def LoadSemanticData(
     params: SemanticParams | None = None,
     progress: bool = False,
     train_areas: Sequence[str] | None = None,
+    perceived_views: int = 0,
 ) -> SemanticData:
-    """The features of a semantic dataset's pairs; see `SemanticFeatures`."""
+    """The features of a semantic dataset's pairs; see `SemanticFeatures`. With
+    `perceived_views` V, also V perceived rows per pair (see the module's docstring)."""
     params = params or SemanticParams()
     manifest, clouds = LoadSemanticClouds(
-        dataset_dir, seed=seed, cache=cache, params=params, progress=progress
+        dataset_dir,
+        seed=seed,
+        cache=cache,
+        params=params,
+        progress=progress,
+        perceived_views=perceived_views,
     )
     _, arrays = LoadDataset(dataset_dir)
     objects = manifest["objects"] if train_objects is None else list(train_objects)
@@ -350,15 +441,46 @@ def LoadSemanticData(
     unknown = sorted(set(areas) - set(manifest["areas"]))
     if unknown:
         raise ValueError(f"train_areas: not areas of {dataset_dir}: {', '.join(unknown)}")
-    vocabulary = FitVocabulary(clouds, [*objects, *areas], params, random_state=seed)
-    object_names = [manifest["objects"][i] for i in arrays["object_id"]]
-    area_names = [manifest["areas"][i] for i in arrays["area_id"]]
-    X = PairFeatures(clouds, vocabulary, object_names, area_names, params)
+    known = set(clouds.names)
+    training = [*objects, *areas]
+    training += [
+        PerceivedName(n, v)
+        for n in training
+        for v in range(perceived_views)
+        if PerceivedName(n, v) in known
+    ]
+    vocabulary = FitVocabulary(clouds, training, params, random_state=seed)
+    object_id, area_id = np.asarray(arrays["object_id"]), np.asarray(arrays["area_id"])
+    grade = np.asarray(arrays["grade"])
+    rows = [np.arange(len(grade))]
+    object_names = [manifest["objects"][i] for i in object_id]
+    area_names = [manifest["areas"][i] for i in area_id]
+    views = [np.full(len(grade), -1)]
+    for v in range(perceived_views):
+        both = [
+            k
+            for k in range(len(grade))
+            if PerceivedName(object_names[k], v) in known
+            and PerceivedName(area_names[k], v) in known
+        ]
+        rows.append(np.array(both, dtype=np.int64))
+        views.append(np.full(len(both), v))
+    rows, views = np.concatenate(rows), np.concatenate(views)
+    names_o = [
+        object_names[k] if v < 0 else PerceivedName(object_names[k], v)
+        for k, v in zip(rows, views, strict=True)
+    ]
+    names_a = [
+        area_names[k] if v < 0 else PerceivedName(area_names[k], v)
+        for k, v in zip(rows, views, strict=True)
+    ]
+    X = PairFeatures(clouds, vocabulary, names_o, names_a, params)
     return SemanticData(
         X=X,
-        grade=np.asarray(arrays["grade"]),
-        object_id=np.asarray(arrays["object_id"]),
-        area_id=np.asarray(arrays["area_id"]),
+        grade=grade[rows],
+        object_id=object_id[rows],
+        area_id=area_id[rows],
+        view=views,
         manifest=manifest,
         feature_names=params.Extractor(vocabulary).feature_names(),
         vocabulary=vocabulary,

@@ -61,6 +61,9 @@ class TrainingOptions:
     # unseen areas, `calibration_folds` GroupKFold folds each.
     calibrate: bool = False
     calibration_folds: int = 5
+    # The semantic model also learns from this many perceived views of every pair (each
+    # object and area as a scene's cameras see it; semantic_data, perception.asset_views).
+    semantic_perceived_views: int = 0
 
 
 @dataclass
@@ -215,7 +218,12 @@ def TrainPlacementModel(
     # Semantic features of the semantic dataset's pairs (clouds cached next to it).
     start = time.perf_counter()
     try:
-        data = LoadSemanticData(semantic_dir, seed=options.seed, progress=progress)
+        data = LoadSemanticData(
+            semantic_dir,
+            seed=options.seed,
+            progress=progress,
+            perceived_views=options.semantic_perceived_views,
+        )
     except (DatasetError, ValueError) as e:
         raise TrainingError(f"{semantic_dir}: {e}") from e
     summary.semantic_features_seconds = time.perf_counter() - start
@@ -242,6 +250,7 @@ def TrainPlacementModel(
         "name": data.manifest["spec"]["name"],
         "spec_digest": data.manifest["spec_digest"],
         "rows": int(len(data.X)),
+        "perceived_views": options.semantic_perceived_views,
     }
     model.semantic = semantic
     training_scores = semantic.decision_function(data.X)
