@@ -47,8 +47,8 @@ def test_perceived_views_add_rows_graded_as_their_exact_pair(small_semantic_data
     def fail(*args, **kwargs):
         raise AssertionError("perceived again")
 
-    monkeypatch.setattr("drake_place.perception.asset_views.PerceiveAreaViews", fail)
-    monkeypatch.setattr("drake_place.perception.asset_views.PerceiveObjectViews", fail)
+    monkeypatch.setattr(semantic_data, "ProcessPoolExecutor", fail)
+    monkeypatch.setattr(semantic_data, "_PerceiveChunk", fail)
     again = LoadSemanticData(small_semantic_dataset, perceived_views=1)
     np.testing.assert_array_equal(again.X, data.X)
     _, clouds = semantic_data.LoadSemanticClouds(small_semantic_dataset, perceived_views=1)

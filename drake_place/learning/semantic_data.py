@@ -33,9 +33,12 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import zlib
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -249,7 +252,7 @@ def LoadSemanticClouds(
     is_area = [a[2] for a in assets]
     if perceived_views > 0:
         for name, area, parts in _PerceivedParts(
-            manifest, library, cache_dir, params, seed, perceived_views, progress
+            manifest, cache_dir, params, seed, perceived_views, progress
         ):
             names.append(name)
             is_area.append(area)
@@ -270,11 +273,33 @@ def PerceivedName(name: str, view: int) -> str:
     return f"{name}@view{view}"
 
 
-def _PerceivedParts(manifest, library, cache_dir: Path, params, seed: int, views: int, progress):
-    """(perceived name, is area, parts) of every view of the dataset's assets, from the cache
-    or perceived now (the missing ones only; the perceptions are grouped as in asset_views)."""
-    from drake_place.perception.asset_views import PerceiveAreaViews, PerceiveObjectViews
+# Assets perceived per worker process (each process ends after its chunk: the renderers of
+# many stations in one process keep growing its memory).
+ASSETS_PER_PROCESS = 8
 
+
+def _PerceiveChunk(
+    names: Sequence[str], is_area: bool, views: int, seed: int, params: SemanticParams
+) -> list[tuple[str, int, tuple]]:
+    """(name, view, parts) of every view of the library assets `names` (one worker's task)."""
+    from drake_place.perception import asset_views
+    from station.generators.library import LoadLibrary
+
+    library = LoadLibrary()
+    assets = [(library.areas if is_area else library.objects)[n] for n in names]
+    perceive = asset_views.PerceiveAreaViews if is_area else asset_views.PerceiveObjectViews
+    out = []
+    for name, view, cloud in perceive(assets, views, seed):
+        key = PerceivedName(name, view)
+        parts = CloudParts(cloud, params, is_area=is_area, seed=CloudSeed(seed, key), what=key)
+        out.append((name, view, parts))
+    return out
+
+
+def _PerceivedParts(manifest, cache_dir: Path, params, seed: int, views: int, progress):
+    """(perceived name, is area, parts) of every view of the dataset's assets, from the cache
+    or perceived now (the missing ones only), ASSETS_PER_PROCESS assets to a spawned process,
+    up to two at once."""
     folder = cache_dir / "perceived"
     folder.mkdir(parents=True, exist_ok=True)
     missing_marker = folder / "missing.json"
@@ -291,40 +316,48 @@ def _PerceivedParts(manifest, library, cache_dir: Path, params, seed: int, views
             return None
 
     kinds = [("object", manifest["objects"], False), ("area", manifest["areas"], True)]
-    for kind, names, is_area in kinds:
-        wanted = [(n, v) for n in names for v in range(views)]
-        todo = [(n, v) for n, v in wanted if PerceivedName(n, v) not in missed]
-        todo = [(n, v) for n, v in todo if cached(PerceivedName(n, v)) is None]
-        if todo:
-            assets = [
-                (library.areas if is_area else library.objects)[n]
-                for n in dict.fromkeys(n for n, _ in todo)
-            ]
-            perceive = PerceiveAreaViews if is_area else PerceiveObjectViews
-            seen = set()
-            bar = tqdm(total=len(todo), desc=f"perceived {kind}s", disable=not progress)
-            for name, view, cloud in perceive(assets, views, seed):
-                key = PerceivedName(name, view)
-                seen.add(key)
-                if (name, view) not in todo:
-                    continue
-                parts = CloudParts(
-                    cloud, params, is_area=is_area, seed=CloudSeed(seed, key), what=key
-                )
-                AtomicSavez(
-                    folder / f"{key}.npz",
-                    geometry=parts[0],
-                    base_height_m=parts[1],
-                    signatures=parts[2],
-                )
-                bar.update()
-            bar.close()
-            missed |= {PerceivedName(n, v) for n, v in todo} - seen
-            missing_marker.write_text(json.dumps(sorted(missed)))
-        for name, view in wanted:
-            parts = cached(PerceivedName(name, view))
-            if parts is not None:
-                yield PerceivedName(name, view), is_area, parts
+    tasks = []
+    for _, names, is_area in kinds:
+        todo = [
+            n
+            for n in names
+            if any(
+                PerceivedName(n, v) not in missed and cached(PerceivedName(n, v)) is None
+                for v in range(views)
+            )
+        ]
+        for first in range(0, len(todo), ASSETS_PER_PROCESS):
+            tasks.append((todo[first : first + ASSETS_PER_PROCESS], is_area, views, seed, params))
+    if tasks:
+        total = sum(len(t[0]) for t in tasks)
+        bar = tqdm(total=total, desc="perceived assets", disable=not progress)
+        workers = min(2, os.cpu_count() or 1, len(tasks))
+        with ProcessPoolExecutor(
+            workers, mp_context=get_context("spawn"), max_tasks_per_child=1
+        ) as pool:
+            futures = {pool.submit(_PerceiveChunk, *task): task for task in tasks}
+            for future in as_completed(futures):
+                names = futures[future][0]
+                seen = set()
+                for name, view, parts in future.result():
+                    key = PerceivedName(name, view)
+                    seen.add(key)
+                    AtomicSavez(
+                        folder / f"{key}.npz",
+                        geometry=parts[0],
+                        base_height_m=parts[1],
+                        signatures=parts[2],
+                    )
+                missed |= {PerceivedName(n, v) for n in names for v in range(views)} - seen
+                missing_marker.write_text(json.dumps(sorted(missed)))
+                bar.update(len(names))
+        bar.close()
+    for _, names, is_area in kinds:
+        for name in names:
+            for view in range(views):
+                parts = cached(PerceivedName(name, view))
+                if parts is not None:
+                    yield PerceivedName(name, view), is_area, parts
 
 
 def FitVocabulary(
