@@ -509,3 +509,36 @@ def LowerPoses(
         if np.isfinite(dz) and (max_shift_m is None or abs(dz) <= max_shift_m):
             X[2, 3] += dz
     return X_WO
+
+
+class SettleSurface:
+    """A base's height map for `SettlePoses`, made once per base (`column_size_m` columns)."""
+
+    def __init__(self, base_cloud: Cloud, column_size_m: float = 0.003):
+        base_cloud.require_valid("base cloud")
+        self.height_map = _MakeHeightMap(base_cloud.xyz, column_size_m)
+
+
+def SettlePoses(
+    object_xyz_O: np.ndarray,
+    X_WO: np.ndarray,
+    surface: SettleSurface,
+    max_shift_m: float = 0.02,
+    chunk_points: int = 2_000_000,
+) -> np.ndarray:
+    """The poses X_WO (n, 4, 4) moved straight up or down until the object's points (m, 3, in O)
+    first touch the base's height map, as `LowerPoses` does but all poses at once; a pose with
+    no base under it, or one that would move more than `max_shift_m`, is kept as it was."""
+    X = np.array(X_WO, dtype=np.float64).reshape(-1, 4, 4)
+    p_O = np.asarray(object_xyz_O, dtype=np.float64)
+    step = max(1, chunk_points // max(len(p_O), 1))
+    height_map = surface.height_map
+    for first in range(0, len(X), step):
+        part = X[first : first + step]
+        p_W = np.einsum("nij,mj->nmi", part[:, :3, :3], p_O) + part[:, None, :3, 3]
+        top = height_map.Lookup(p_W[..., :2], height_map.top)
+        with np.errstate(invalid="ignore"):
+            dz = np.max(top - p_W[..., 2], axis=1)
+        move = np.isfinite(dz) & (np.abs(dz) <= max_shift_m)
+        part[move, 2, 3] += dz[move]
+    return X

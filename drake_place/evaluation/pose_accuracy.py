@@ -74,7 +74,8 @@ def PairPoseError(obj, area, model, config: PoseAccuracyConfig) -> dict:
         stacking=False,
         seed=config.seed,
     )
-    ranked = ScorePlacements([cloud], [AreaCloud(area.name, areas[area.name])], model, scorer)
+    area_cloud = AreaCloud.Perceived(area.name, areas[area.name])
+    ranked = ScorePlacements([cloud], [area_cloud], model, scorer)
     top = TopPlacements(ranked.ranked, obj.name, 1)
     if not top:
         row["reason"] = "no candidate"

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
+from scipy.spatial import cKDTree
 
 from drake_place.cloud import Cloud
 
@@ -126,3 +127,22 @@ def EstimateNormals(
     flip = np.sum(normals * towards, axis=1) < 0
     normals[flip] *= -1
     return Cloud(cloud.xyz, cloud.rgb, _unit(normals), cloud.labels)
+
+
+def ProjectOntoLocalPlanes(xyz: np.ndarray, neighbours: int = 16) -> np.ndarray:
+    """The points (n, 3) moved onto the plane fitted (least squares) to each one's `neighbours`
+    nearest points: the depth noise across a surface is removed, its shape kept where it is
+    smooth at that scale (the moving-least-squares surface of order 1). A thin vertical part
+    (a rack's spike, a wire) keeps its height: its points move sideways."""
+    xyz = np.asarray(xyz, dtype=np.float64)
+    k = min(neighbours, len(xyz))
+    if k < 3:
+        return xyz.copy()
+    _, index = cKDTree(xyz).query(xyz, k=k)
+    near = xyz[index]  # (n, k, 3)
+    mean = near.mean(axis=1)
+    centred = near - mean[:, None, :]
+    covariance = np.einsum("nki,nkj->nij", centred, centred) / k
+    normal = np.linalg.eigh(covariance)[1][:, :, 0]  # Smallest eigenvalue's eigenvector.
+    offset = np.einsum("ni,ni->n", xyz - mean, normal)
+    return xyz - offset[:, None] * normal

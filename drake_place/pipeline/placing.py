@@ -235,8 +235,10 @@ def PerceivedClouds(
             continue
         if item.name not in clouds:
             raise UserError(f"--object {item.path}: the simulated Kinect saw too few of its points")
-        X_MW = X_WStart[item.name].inverse().GetAsMatrix4()
-        object_clouds.append(ObjectFromModelCloud(item.name, clouds[item.name].transformed(X_MW)))
+        # As seen at its start pose (its unseen underside filled in, its noise off for
+        # settling: ObjectCloud.FromWorldCloud), reported by its model frame.
+        X_WM = X_WStart[item.name].GetAsMatrix4()
+        object_clouds.append(ObjectCloud.FromWorldCloud(item.name, clouds[item.name], X_WM))
     area_clouds = []
     for item, X in zip(areas, X_WA, strict=True):
         if item.kind == "cloud":
@@ -244,7 +246,7 @@ def PerceivedClouds(
         elif item.name not in clouds:
             raise UserError(f"--area {item.path}: the simulated Kinect saw too few of its points")
         else:
-            area_clouds.append(AreaCloud(item.name, clouds[item.name]))
+            area_clouds.append(AreaCloud.Perceived(item.name, clouds[item.name]))
     return object_clouds, area_clouds
 
 

@@ -134,7 +134,7 @@ def PlanScenario(
         for s in perception.segments
         if s.kind == OBJECT
     ]
-    areas = [AreaCloud(s.name, s.cloud) for s in perception.segments if s.kind == AREA]
+    areas = [AreaCloud.Perceived(s.name, s.cloud) for s in perception.segments if s.kind == AREA]
     missing = tuple(perception.missing)
     if not objects:
         raise UserError(f"{source}: no object was perceived (missing: {list(perception.missing)})")

@@ -26,6 +26,8 @@ from drake_place.candidates.sampling import (
     CheckedConfigurations,
     CubeRotations,
     DistinctConfigurations,
+    SettlePoses,
+    SettleSurface,
 )
 from drake_place.cloud import Cloud
 from drake_place.features.stability_features import (
@@ -58,6 +60,10 @@ from optimization.placement_problem import (
 from optimization.ranked_placements import RankedPlacements
 
 _LOG = logging.getLogger(__name__)
+
+# A kept pose is settled onto its base by at most this much (m); farther, what holds it up was
+# not seen.
+SETTLE_MAX_SHIFT_M = 0.02
 
 # |log psi_p| is saturated at this value (SVM margins; +-1 is the margin itself).
 SEMANTIC_CLIP = 2.0
@@ -320,6 +326,7 @@ def _ScoreDirect(
     semantic = _SemanticCache(model, semantic_cache)
     # Computed once per area and per object, shared by all their pairs.
     surfaces = [BaseSurface.Make(a.cloud_W) for a in areas]
+    settle = [SettleSurface(a.settle_W) if a.settle_W is not None else None for a in areas]
     area_caches: list[dict] = [{} for _ in areas]
     rows: list[dict] = []
     num_scored = 0
@@ -361,6 +368,11 @@ def _ScoreDirect(
         seconds["score"] += time.perf_counter() - start
         num_scored += len(c)
         keep = np.argsort(-s, kind="stable")[: config.keep_per_pair]
+        X_WO = c.X_WO[keep]
+        if settle[r] is not None or obj.settle_O is not None:
+            start = time.perf_counter()
+            X_WO = _Settled(obj, area, settle[r], X_WO)
+            seconds["sample"] += time.perf_counter() - start
         rows.append(
             {
                 "object": np.full(len(keep), i),
@@ -369,10 +381,19 @@ def _ScoreDirect(
                 "location": sampled.location[keep],
                 "stability": s[keep],
                 "preference": np.full(len(keep), p),
-                "X_WO": c.X_WO[keep],
+                "X_WO": X_WO,
             }
         )
     return rows, seconds, num_scored
+
+
+def _Settled(obj: ObjectCloud, area: AreaCloud, surface, X_WO: np.ndarray) -> np.ndarray:
+    """The kept poses settled onto the area, both clouds without their depth noise (perceived
+    ones; exact ones as they are): the candidates were lowered and scored on the clouds as
+    seen, whose noise's extremes hold an object a few millimetres up."""
+    points = obj.settle_O if obj.settle_O is not None else obj.solid_O.xyz
+    surface = surface if surface is not None else SettleSurface(area.cloud_W)
+    return SettlePoses(points, X_WO, surface, max_shift_m=SETTLE_MAX_SHIFT_M)
 
 
 def _DistinctConfigurations(obj: ObjectCloud, config: ScorerConfig) -> list[int]:
@@ -659,7 +680,7 @@ class PlacementScorer(ConfigInContext, LeafSystem):
                 for s in object_segments
                 if s.kind == OBJECT
             ]
-            areas = [AreaCloud(s.name, s.cloud) for s in area_segments if s.kind == AREA]
+            areas = [AreaCloud.Perceived(s.name, s.cloud) for s in area_segments if s.kind == AREA]
         if not objects:
             value.set_value(ScoringResult(RankedPlacements(), registrations=registrations))
             return

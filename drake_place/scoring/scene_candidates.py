@@ -28,6 +28,7 @@ from drake_place.candidates.sampling import (
     SamplePlacements,
 )
 from drake_place.cloud import Cloud, CloudError
+from drake_place.perception.preprocessing import ProjectOntoLocalPlanes
 from optimization.placement_problem import ObjectConfiguration
 
 
@@ -43,6 +44,10 @@ class ObjectCloud:
     # HiddenUnderside), used where the object must not pass through its base (lowering and
     # the penetration test), not for features. None: the cloud is the whole surface.
     hidden_O: np.ndarray | None = None
+    # Perceived objects: the visible points with the depth noise across the surface removed
+    # (ProjectOntoLocalPlanes), with which the kept poses are settled onto their base (so that
+    # the sensor noise's extremes do not hold the object up). None: the cloud as it is.
+    settle_O: np.ndarray | None = None
 
     @staticmethod
     def FromWorldCloud(name: str, cloud_W: Cloud, X_WM: np.ndarray | None = None) -> ObjectCloud:
@@ -56,7 +61,9 @@ class ObjectCloud:
         X_OW[:3, 3] = -X_WO[:3, 3]
         X_OM = np.eye(4) if X_WM is None else X_OW @ np.asarray(X_WM, dtype=np.float64)
         hidden_O = HiddenUnderside(cloud_W.xyz) - X_WO[:3, 3]
-        return ObjectCloud(name, cloud_W.transformed(X_OW), X_WO, X_OM, hidden_O)
+        smooth_W = ProjectOntoLocalPlanes(cloud_W.xyz, OBJECT_SETTLE_NEIGHBOURS)
+        settle_O = np.vstack([smooth_W, HiddenUnderside(smooth_W)]) - X_WO[:3, 3]
+        return ObjectCloud(name, cloud_W.transformed(X_OW), X_WO, X_OM, hidden_O, settle_O)
 
     @property
     def solid_O(self) -> Cloud:
@@ -65,6 +72,10 @@ class ObjectCloud:
             return self.cloud_O
         return Cloud(np.vstack([self.cloud_O.xyz, self.hidden_O]))
 
+
+# Neighbours of the local planes that take the depth noise off perceived clouds for settling.
+OBJECT_SETTLE_NEIGHBOURS = 32
+AREA_SETTLE_NEIGHBOURS = 48
 
 # Spacing (m) of the points filling in an object's unseen underside.
 HIDDEN_SPACING_M = 0.005
@@ -110,6 +121,16 @@ class AreaCloud:
     is_area: bool = True  # False for the top of another object (semantic base height 0).
     # Finer samples of the same surface (with normals), for hanging placements; None: cloud_W.
     fine_cloud_W: Cloud | None = None
+    # Perceived areas: the cloud without its depth noise across the surface, onto which the
+    # kept poses are settled (see ObjectCloud.settle_O). None: cloud_W.
+    settle_W: Cloud | None = None
+
+    @staticmethod
+    def Perceived(name: str, cloud_W: Cloud) -> AreaCloud:
+        """An area seen by a depth camera: its noise taken off for settling the poses."""
+        cloud_W.require_valid(f"area '{name}' cloud")
+        smooth = ProjectOntoLocalPlanes(cloud_W.xyz, AREA_SETTLE_NEIGHBOURS)
+        return AreaCloud(name, cloud_W, settle_W=Cloud(smooth))
 
 
 def ConfigurationFootprints(cloud_O: Cloud, stack_height_ratio: float = 1.5):
