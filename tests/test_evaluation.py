@@ -536,3 +536,25 @@ def test_evaluate_command_writes_the_json_rows(stability_dir, tmp_path):
     assert inputs["spec_digest"] == manifest["spec_digest"] and inputs["seed"] == 1
     assert inputs["run"]["command"]
     assert inputs["run"]["commit"]
+
+
+def test_plan_grades_judge_a_pile_by_the_area_it_stands_on(panda_scenario):
+    from types import SimpleNamespace
+
+    from drake_place.evaluation.scene_layouts import PlanGrades
+    from station.control.motion_model import ObjectAssets
+    from station.generators.library import LoadLibrary
+
+    assets = ObjectAssets(panda_scenario)
+    names = [o.name for o in panda_scenario.objects]
+    area = next(iter(panda_scenario.area_kinds))
+    bottom, top = names[0], names[1]
+    Placement = SimpleNamespace
+    placements = [Placement(object=bottom, base=area), Placement(object=top, base=bottom)]
+    plan = SimpleNamespace(placements=placements)
+    grades = PlanGrades(panda_scenario, plan)
+    library = LoadLibrary()
+    expected = library.grade(assets[top].category, panda_scenario.area_kinds[area])
+    assert grades["per_object"][top] == {"area": area, "grade": expected}
+    assert grades["objects"] == len(names)
+    assert grades["correct"] == sum(g["grade"] >= 2 for g in grades["per_object"].values())

@@ -124,6 +124,14 @@ def test_solve_writes_the_plan_json(tmp_path):
                           "score"}  # fmt: skip
         assert p["base"] in {"table", "dish_rack", "plate_1", "plate_3", "cup_1", "box_2"}
     assert data["objective"] == pytest.approx(sum(p["score"] for p in data["plan"]), abs=1e-6)
+    # The plan's preference grades: every placed object graded where its pile stands.
+    semantics = data["semantics"]
+    assert semantics["objects"] == 4 and set(semantics["per_object"]) == names
+    grades = [g["grade"] for g in semantics["per_object"].values()]
+    assert semantics["correct"] == sum(g >= 2 for g in grades)
+    assert semantics["graded_0"] == sum(g == 0 for g in grades)
+    for g in semantics["per_object"].values():
+        assert g["area"] in {"table", "dish_rack"} and 0 <= g["grade"] <= 3
 
 
 def _gltf_box_with_texture(folder, image: str) -> str:

@@ -48,6 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
+    from drake_place.evaluation.scene_layouts import PlanGrades
     from drake_place.io.json_output import CheckWritable, RunRecord, WriteJson
     from drake_place.pipeline.config import PipelineConfig
     from drake_place.pipeline.planning import PlanScenario, PlanToJson
@@ -88,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
     except ScenarioError as e:
         raise UserError(str(e)) from e
     out = PlanToJson(result.plan) | {
+        # The preference table's grades of the plan (library objects only; no simulation).
+        "semantics": PlanGrades(scenario, result.plan),
         "seconds": result.seconds,
         "seed": seed,
         "not_perceived": list(result.missing),
@@ -100,6 +103,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"{p['object']:>24} -> {p['base']:<28} score {p['score']:8.3f}")
     if result.missing:
         print(f"not seen (left out of the plan): {', '.join(result.missing)}")
+    if out["semantics"] is not None:
+        grades = out["semantics"]
+        print(
+            f"semantically correct (preference grade >= 2): {grades['correct']} of "
+            f"{grades['objects']}; on an area graded 0: {grades['graded_0']}"
+        )
     gap = "n/a" if out["gap"] is None else f"{100 * out['gap']:.2f} %"
     print(
         f"objective {out['objective']:.3f}, LP bound {out['lp_bound']}, gap {gap}, "

@@ -146,6 +146,38 @@ def AreaOfPile(base: str, bases: dict[str, str], area_kinds: dict[str, str]) -> 
     return base if base in area_kinds else ""
 
 
+def PlanGrades(scenario, plan) -> dict | None:
+    """The preference grades of a plan, without simulating it: per placed object the area its
+    pile stands on and the preference table's grade of its category there (0 wrong .. 3 best),
+    and the counts of correct (grade >= 2) and grade-0 objects over the scenario's objects.
+    None when some object is not a library object (no preferences)."""
+    library = LoadLibrary()
+    assets = ObjectAssets(scenario)
+    if any(o.name not in assets for o in scenario.objects):
+        return None
+    area_kinds = dict(scenario.area_kinds)
+    bases = {p.object: p.base for p in plan.placements}
+    grades = {}
+    for p in plan.placements:
+        area = AreaOfPile(p.base, bases, area_kinds)
+        try:
+            grade = library.grade(assets[p.object].category, area_kinds[area]) if area else 0
+        except KeyError:
+            grade = 0
+        grades[p.object] = {"area": area, "grade": int(grade)}
+    n = len(scenario.objects)
+    correct = sum(g["grade"] >= 2 for g in grades.values())
+    graded_0 = sum(g["grade"] == 0 for g in grades.values())
+    return {
+        "objects": n,
+        "correct": correct,
+        "graded_0": graded_0,
+        "correct_fraction": correct / n if n else None,
+        "graded_0_fraction": graded_0 / n if n else None,
+        "per_object": grades,
+    }
+
+
 def JudgeLayout(scenario, plan, not_perceived: Sequence[str] = ()) -> list[dict]:
     """Every object of `scenario`: its planned base, the area its pile stands on, whether it
     is stable, correct and preferred (stable and in a preferred orientation) once the plan is
