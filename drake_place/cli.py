@@ -18,6 +18,7 @@ import sys
 import time
 
 from drake_place.errors import UserError
+from drake_place.io.json_output import CheckoutCommit
 
 # One line per subcommand module, in the order `--help` lists them.
 COMMANDS = [
@@ -100,6 +101,7 @@ def _stdout_reader_gone() -> bool:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     ConfigureLogging(args.verbose)
+    CheckoutCommit()  # The commit of the code that runs, before it runs (RunRecord).
     start = time.perf_counter()
     try:
         code = args.func(args)

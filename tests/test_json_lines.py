@@ -126,3 +126,22 @@ def test_the_scale_series_reads_null_as_not_measured(tmp_path):
     series = ReadScaleSeries(path)
     np.testing.assert_array_equal(series.n, [50, 200])
     assert series.measures["gap"][0] == 1.5 and math.isnan(series.measures["gap"][1])
+
+
+def test_a_run_records_the_commit_read_when_it_started(monkeypatch):
+    from drake_place.io import json_output
+
+    json_output.CheckoutCommit.cache_clear()
+    calls = []
+
+    def fake_run(command, **kwargs):
+        calls.append(command)
+        out = "abc123\n" if "rev-parse" in command else ""
+        return type("Done", (), {"stdout": out})()
+
+    monkeypatch.setattr(json_output.subprocess, "run", fake_run)
+    first = json_output.RunRecord()
+    monkeypatch.setattr(json_output.subprocess, "run", lambda *a, **k: 1 / 0)  # Not read again.
+    assert json_output.RunRecord()["commit"] == first["commit"] == "abc123"
+    assert len(calls) == 2
+    json_output.CheckoutCommit.cache_clear()

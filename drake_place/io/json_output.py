@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
@@ -96,11 +97,12 @@ def EmitJson(target: str | Path, data: dict | list) -> None:
         print(f"wrote {WriteJson(Path(target), data)}")
 
 
-def RunRecord() -> dict:
-    """What made a result: `{"command": the command line, "commit": the checkout's git commit
-    (with "-dirty" when it has uncommitted changes; None outside a git checkout)}`."""
+@functools.cache
+def CheckoutCommit() -> str | None:
+    """The checkout's git commit (with "-dirty" when it has uncommitted changes; None outside a
+    git checkout), read once per process: the CLI reads it when a command starts, so that a
+    result records the code that ran even when the checkout changes before the run ends."""
     root = Path(__file__).resolve().parents[2]
-    commit = None
     try:
         commit = subprocess.run(
             ["git", "-C", str(root), "rev-parse", "HEAD"],
@@ -116,7 +118,12 @@ def RunRecord() -> dict:
             check=True,
             timeout=10,
         ).stdout.strip()
-        commit += "-dirty" if dirty else ""
     except (OSError, subprocess.SubprocessError):
-        commit = None
-    return {"command": " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]), "commit": commit}
+        return None
+    return commit + ("-dirty" if dirty else "")
+
+
+def RunRecord() -> dict:
+    """What made a result: `{"command": the command line, "commit": CheckoutCommit()}`."""
+    command = " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])
+    return {"command": command, "commit": CheckoutCommit()}
