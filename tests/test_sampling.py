@@ -205,3 +205,27 @@ def test_distinct_configurations_keep_one_of_each_symmetric_set():
     assert DistinctConfigurations(lumpy) == list(range(24))
     standing = [j for j, R in enumerate(CubeRotations()) if abs(R[2, 2]) == 1]
     assert DistinctConfigurations(can, configurations=standing[::-1]) == [standing[-1]]
+
+
+def test_settling_on_a_noise_free_surface_undoes_the_noise_that_held_a_box_up():
+    from drake_place.candidates.sampling import SettlePoses, SettleSurface
+    from drake_place.perception.preprocessing import ProjectOntoLocalPlanes
+
+    rng = np.random.default_rng(3)
+    g = np.arange(-0.3, 0.3, 0.005)
+    xy = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    noisy = np.column_stack([xy, 0.002 * rng.standard_normal(len(xy))])  # A table at z = 0.
+    b = np.arange(-0.05, 0.05, 0.005)
+    bottom = np.stack(np.meshgrid(b, b), axis=-1).reshape(-1, 2)
+    box_O = np.column_stack([bottom, np.zeros(len(bottom))])  # Its bottom face at z = 0 in O.
+    X = np.eye(4)[None].repeat(2, axis=0)
+    X[:, 2, 3] = 0.012
+    raw = SettlePoses(box_O, X, SettleSurface(Cloud(noisy)))
+    smooth = SettlePoses(box_O, X, SettleSurface(Cloud(ProjectOntoLocalPlanes(noisy, 48))))
+    # On the raw cloud the box rests on the noise's highest point; on the smooth one, near z = 0.
+    assert 0.004 < raw[0, 2, 3] < 0.012
+    assert abs(smooth[0, 2, 3]) < 0.0015
+    np.testing.assert_allclose(smooth[0], smooth[1])
+    # Farther than max_shift_m: kept as it was.
+    far = SettlePoses(box_O, X, SettleSurface(Cloud(noisy)), max_shift_m=0.004)
+    np.testing.assert_array_equal(far, X)

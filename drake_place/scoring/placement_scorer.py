@@ -64,6 +64,8 @@ _LOG = logging.getLogger(__name__)
 # A kept pose is settled onto its base by at most this much (m); farther, what holds it up was
 # not seen.
 SETTLE_MAX_SHIFT_M = 0.02
+# Per (object, area) pair, the best this many kept candidates (by stability) are settled.
+SETTLED_PER_PAIR = 200
 
 # |log psi_p| is saturated at this value (SVM margins; +-1 is the margin itself).
 SEMANTIC_CLIP = 2.0
@@ -370,8 +372,10 @@ def _ScoreDirect(
         keep = np.argsort(-s, kind="stable")[: config.keep_per_pair]
         X_WO = c.X_WO[keep]
         if settle[r] is not None or obj.settle_O is not None:
+            # The best SETTLED_PER_PAIR (those a plan or a ranking uses); the rest as lowered.
             start = time.perf_counter()
-            X_WO = _Settled(obj, area, settle[r], X_WO)
+            best = slice(0, SETTLED_PER_PAIR)
+            X_WO[best] = _Settled(obj, area, settle[r], X_WO[best])
             seconds["sample"] += time.perf_counter() - start
         rows.append(
             {
