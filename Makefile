@@ -110,5 +110,5 @@ SEMANTIC ?= semantic
 default-model: setup
 	$(VENV)/bin/drake-place train $(SINGLE_OBJECT) --placements-per-pair 600 --workers 2 \
 	  --semantic $(SEMANTIC) --model shared --kernel linear --C 1 --lambda-s 1 --lambda-b 10 \
-	  --semantic-kernel poly --semantic-C 1 --semantic-perceived-views 3 --seed 0 --calibrate \
+	  --semantic-kernel poly --semantic-C 1 --seed 0 --calibrate \
 	  --out drake_place/models/default_model.npz --json out/default_model.json
