@@ -498,17 +498,9 @@ def LowerPoses(
     SamplePlacements lowers its candidates; a pose with no base under the object, or one that
     would move more than `max_shift_m` (what holds it up was not seen), is kept."""
     object_cloud.require_valid("object cloud")
-    base_cloud.require_valid("base cloud")
-    X_WO = np.array(X_WO, dtype=np.float64).reshape(-1, 4, 4)
-    height_map = _MakeHeightMap(base_cloud.xyz, column_size_m)
-    for X in X_WO:
-        p_WP = object_cloud.xyz @ X[:3, :3].T + X[:3, 3]
-        top = height_map.Lookup(p_WP[:, :2], height_map.top)
-        with np.errstate(invalid="ignore"):
-            dz = np.max(top - p_WP[:, 2])
-        if np.isfinite(dz) and (max_shift_m is None or abs(dz) <= max_shift_m):
-            X[2, 3] += dz
-    return X_WO
+    surface = SettleSurface(base_cloud, column_size_m)
+    max_shift_m = np.inf if max_shift_m is None else max_shift_m
+    return SettlePoses(object_cloud.xyz, X_WO, surface, max_shift_m=max_shift_m)
 
 
 class SettleSurface:
@@ -527,7 +519,7 @@ def SettlePoses(
     chunk_points: int = 2_000_000,
 ) -> np.ndarray:
     """The poses X_WO (n, 4, 4) moved straight up or down until the object's points (m, 3, in O)
-    first touch the base's height map, as `LowerPoses` does but all poses at once; a pose with
+    first touch the base's height map (`LowerPoses` with the map made once); a pose with
     no base under it, or one that would move more than `max_shift_m`, is kept as it was."""
     X = np.array(X_WO, dtype=np.float64).reshape(-1, 4, 4)
     p_O = np.asarray(object_xyz_O, dtype=np.float64)

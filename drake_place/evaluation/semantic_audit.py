@@ -28,10 +28,9 @@ from pathlib import Path
 import numpy as np
 from sklearn.metrics import roc_auc_score
 
-from drake_place.features.semantic_features import GroupSizes
 from drake_place.io.json_output import RunRecord
 from drake_place.learning import DefaultModelPath
-from drake_place.learning.semantic_data import LoadSemanticClouds, PairFeatures, _Histogram
+from drake_place.learning.semantic_data import CloudFeatures, LoadSemanticClouds, PairFeatures
 from drake_place.perception.perceive import PerceiveScenario
 from drake_place.perception.preprocessing import VoxelDownsample
 from drake_place.perception.segmentation import AREA, OBJECT
@@ -94,6 +93,10 @@ def AuditScene(
         perceived = {name: extractor.CloudFeatures(c, name) for name, c in clouds.items()}
         heights = {a: extractor.BaseHeight(clouds[a]) for a in area_assets if a in clouds}
         _, exact_clouds = LoadSemanticClouds(semantic_dataset, seed=0, params=model.semantic_params)
+        exact = {
+            asset: CloudFeatures(exact_clouds, model.vocabulary, asset, model.semantic_params)
+            for asset in {*object_assets.values(), *area_assets.values()}
+        }
         for (obj, area), row in rows.items():
             values = dict.fromkeys(COLUMNS)
             if obj in perceived and area in perceived:
@@ -107,10 +110,7 @@ def AuditScene(
                 model.semantic_params,
             )
             values["exact"] = float(model.SemanticLogPotential(x)[0])
-            exact_object, exact_area = (
-                _CloudFeatures(exact_clouds, model, object_assets[obj]),
-                (_CloudFeatures(exact_clouds, model, area_assets[area])),
-            )
+            exact_object, exact_area = exact[object_assets[obj]], exact[area_assets[area]]
             if obj in perceived:
                 x_mixed = extractor.Combine(perceived[obj], exact_area, x[0, -1])
                 values["perceived_object"] = float(model.SemanticLogPotential(x_mixed[None])[0])
@@ -121,15 +121,6 @@ def AuditScene(
                 values["exact_scene_height"] = float(model.SemanticLogPotential(x)[0])
             row["models"][label] = values
     return list(rows.values())
-
-
-def _CloudFeatures(clouds, model, name: str):
-    """The per-cloud semantic features (200) of one exact cloud of the semantic dataset."""
-    sizes = GroupSizes(model.semantic_params.zernike_order, model.semantic_params.n_words)
-    k = clouds.Index(name)
-    geometry = clouds.geometry[k]
-    words = _Histogram(clouds.signatures[k], model.vocabulary)
-    return np.concatenate([geometry[: sizes["zernike"]], words, geometry[sizes["zernike"] :]])
 
 
 def Summarise(rows: Sequence[dict], label: str) -> dict[str, dict]:

@@ -181,6 +181,18 @@ def CloudParts(
     return geometry, height, signatures.astype(np.float32)
 
 
+def _LoadParts(path: Path) -> tuple[np.ndarray, float, np.ndarray] | None:
+    """A cloud's cached (geometry, base height, signatures), or None when the file is missing
+    or unreadable (then it is computed again)."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as data:
+            return data["geometry"], float(data["base_height_m"]), data["signatures"]
+    except (OSError, KeyError, ValueError):
+        return None
+
+
 def _CacheDir(dataset_dir: Path, spacing_m: float, seed: int, params: SemanticParams) -> Path:
     """The cache folder of these cloud parameters (what the cached parts depend on)."""
     fields = (
@@ -233,12 +245,8 @@ def LoadSemanticClouds(
     for name, url, is_area in tqdm(assets, desc="semantic clouds", disable=not progress):
         path = cache_dir / f"{name}.npz"
         parts = None
-        if cache and path.is_file():
-            try:
-                with np.load(path) as data:
-                    parts = (data["geometry"], float(data["base_height_m"]), data["signatures"])
-            except (OSError, KeyError, ValueError):
-                parts = None
+        if cache:
+            parts = _LoadParts(path)
         if parts is None:
             cloud_seed = CloudSeed(seed, name)
             cloud = ModelCloud(url, spacing, cloud_seed)
@@ -306,14 +314,7 @@ def _PerceivedParts(manifest, cache_dir: Path, params, seed: int, views: int, pr
     missed = set(json.loads(missing_marker.read_text())) if missing_marker.is_file() else set()
 
     def cached(name: str):
-        path = folder / f"{name}.npz"
-        if not path.is_file():
-            return None
-        try:
-            with np.load(path) as data:
-                return data["geometry"], float(data["base_height_m"]), data["signatures"]
-        except (OSError, KeyError, ValueError):
-            return None
+        return _LoadParts(folder / f"{name}.npz")
 
     kinds = [("object", manifest["objects"], False), ("area", manifest["areas"], True)]
     tasks = []
@@ -396,6 +397,17 @@ def _Histogram(signatures: np.ndarray, vocabulary: FpfhVocabulary) -> np.ndarray
     return np.bincount(words, minlength=len(centres)) / len(words)
 
 
+def CloudFeatures(
+    clouds: SemanticClouds, vocabulary: FpfhVocabulary, name: str, params: SemanticParams
+) -> np.ndarray:
+    """The per-cloud semantic features (200 at the paper's sizes) of cloud `name`, as
+    `SemanticFeatureExtractor.CloudFeatures` computes them, from its cached parts."""
+    zernike = GroupSizes(params.zernike_order, params.n_words)["zernike"]
+    k = clouds.Index(name)
+    g = clouds.geometry[k]
+    return np.concatenate([g[:zernike], _Histogram(clouds.signatures[k], vocabulary), g[zernike:]])
+
+
 def PairFeatures(
     clouds: SemanticClouds,
     vocabulary: FpfhVocabulary,
@@ -406,14 +418,10 @@ def PairFeatures(
     """The semantic features (n, 801) of placing object_names[i] on area_names[i]."""
     params = params or SemanticParams()
     extractor = params.Extractor(vocabulary)
-    zernike = GroupSizes(params.zernike_order, params.n_words)["zernike"]
-    per_cloud = {}
-    for name in dict.fromkeys([*object_names, *area_names]):
-        k = clouds.Index(name)
-        g = clouds.geometry[k]
-        per_cloud[name] = np.concatenate(
-            [g[:zernike], _Histogram(clouds.signatures[k], vocabulary), g[zernike:]]
-        )
+    per_cloud = {
+        name: CloudFeatures(clouds, vocabulary, name, params)
+        for name in dict.fromkeys([*object_names, *area_names])
+    }
     return np.array(
         [
             extractor.Combine(per_cloud[o], per_cloud[a], clouds.base_height_m[clouds.Index(a)])
