@@ -3,9 +3,9 @@
 The stability model (any of `svm` / `shared_sparsity`, with its scaler) scores a candidate's
 stability features: log psi_s = its decision value (voting over the training tasks, as for a
 new object and area). The semantic model (`SemanticSvm` with its FPFH vocabulary) scores the
-(object, base) pair's semantic features: log psi_p, bounded to the range of its values on the
-training pairs. Each may be calibrated (Platt scaling, `calibration.py`) into a
-log-probability. A placement must be stable and preferred,
+(object, base) pair's semantic features: log psi_p, softly bounded to the range of its values
+on the training pairs (`SoftSaturate`). Each may be calibrated (Platt scaling,
+`calibration.py`) into a log-probability. A placement must be stable and preferred,
 so the total log-potential is their sum (Eq. 6-9). Saved to one versioned `.npz` (see
 `model_file`; no pickle). `DefaultModelPath()` is the shipped model (`drake_place/models/`).
 """
@@ -36,6 +36,23 @@ _CLASSES: dict[str, type[PlacementSvmBase]] = {
 }
 
 
+# Beyond [low, high], a value approaches the bound + this fraction of (high - low).
+SATURATION_MARGIN = 0.1
+
+
+def SoftSaturate(values: np.ndarray, low: float, high: float) -> np.ndarray:
+    """`values` inside [low, high] unchanged; beyond, bounded within a margin m
+    (SATURATION_MARGIN of the range) of it by high + m x / (1 + x), x = (value - high) / m (and
+    symmetrically below low). Strictly increasing (a hard clip ties every value beyond the
+    bound, so their order is lost) and continuous with slope 1 at the bounds."""
+    values = np.asarray(values, dtype=np.float64)
+    margin = max(SATURATION_MARGIN * (high - low), 1e-9)
+    above = np.maximum(values - high, 0.0) / margin
+    below = np.maximum(low - values, 0.0) / margin
+    inside = np.clip(values, low, high)
+    return inside + margin * (above / (1.0 + above) - below / (1.0 + below))
+
+
 def DefaultModelPath() -> Path:
     """The shipped default model (made by `make default-model`; see drake_place/models)."""
     return Path(__file__).resolve().parent.parent / "models" / "default_model.npz"
@@ -55,9 +72,10 @@ class PlacementModel:
     semantic_params: SemanticParams = field(default_factory=SemanticParams)
     semantic_feature_names: list[str] = field(default_factory=list)
     metadata: dict[str, Any] = field(default_factory=dict)  # How it was trained (JSON).
-    # [min, max] of the semantic decision values on the training pairs: log psi_p is clipped to
-    # it, so an (object, base) pair unlike any in training gets at most the best score seen,
-    # not an extrapolation of the kernel (None: unbounded, as files before issue 21).
+    # [min, max] of the semantic decision values on the training pairs: log psi_p is softly
+    # saturated to it (`SoftSaturate`), so an (object, base) pair unlike any in training gets
+    # little more than the best score seen, not an extrapolation of the kernel, while pairs
+    # beyond the range keep their order (None: unbounded, as files before issue 21).
     semantic_range: tuple[float, float] | None = None
     # Platt scaling (a, b) of each model's decision values f (`calibration`): log psi =
     # log sigma(a f + b), a log-probability; None: the raw decision value (the paper's sum).
@@ -92,7 +110,7 @@ class PlacementModel:
             return np.zeros(len(X))
         values = self.semantic.decision_function(X)
         if self.semantic_range is not None:
-            values = np.clip(values, *self.semantic_range)
+            values = SoftSaturate(values, *self.semantic_range)
         if self.semantic_calibration is not None:
             values = CalibratedLogPotential(values, self.semantic_calibration)
         return values

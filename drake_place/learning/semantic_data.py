@@ -20,8 +20,9 @@ Perceived views (`perceived_views` V > 0, issue 21): every object and area is al
 scene's cameras see it (`perception.asset_views`: areas through their survey Kinect from V robot
 positions, objects scanned V times, each with its own noise), and each pair gains V rows, view v
 of the object on view v of the area, graded as the exact pair. Their parts are cached beside the
-exact ones (`perceived/NAME@viewV.npz`) and their signatures join the vocabulary's k-means. The
-perceived clouds are named `NAME@viewV` in `SemanticClouds`.
+exact ones (`perceived/[vN/]NAME@viewV.npz`, N > 1 the views' version in `asset_views`) and
+their signatures join the vocabulary's k-means. The perceived clouds are named `NAME@viewV` in
+`SemanticClouds`.
 
 For leave-one-out evaluation call `SemanticFeatures(dir, train_objects=[...])` (or
 `train_areas=[...]` when areas are held out) per fold: only the vocabulary is refitted, on the
@@ -308,13 +309,21 @@ def _PerceivedParts(manifest, cache_dir: Path, params, seed: int, views: int, pr
     """(perceived name, is area, parts) of every view of the dataset's assets, from the cache
     or perceived now (the missing ones only), ASSETS_PER_PROCESS assets to a spawned process,
     up to two at once."""
-    folder = cache_dir / "perceived"
-    folder.mkdir(parents=True, exist_ok=True)
-    missing_marker = folder / "missing.json"
-    missed = set(json.loads(missing_marker.read_text())) if missing_marker.is_file() else set()
+    from drake_place.perception.asset_views import AREA_VIEWS_VERSION, OBJECT_VIEWS_VERSION
 
-    def cached(name: str):
-        return _LoadParts(folder / f"{name}.npz")
+    # Views of version 1 stay where they were (perceived/), later ones in perceived/vN/.
+    folders = {
+        is_area: cache_dir / "perceived" / (f"v{version}" if version > 1 else "")
+        for is_area, version in ((False, OBJECT_VIEWS_VERSION), (True, AREA_VIEWS_VERSION))
+    }
+    missed: dict[bool, set] = {}
+    for is_area, folder in folders.items():
+        folder.mkdir(parents=True, exist_ok=True)
+        marker = folder / "missing.json"
+        missed[is_area] = set(json.loads(marker.read_text())) if marker.is_file() else set()
+
+    def cached(name: str, is_area: bool):
+        return _LoadParts(folders[is_area] / f"{name}.npz")
 
     kinds = [("object", manifest["objects"], False), ("area", manifest["areas"], True)]
     tasks = []
@@ -323,7 +332,8 @@ def _PerceivedParts(manifest, cache_dir: Path, params, seed: int, views: int, pr
             n
             for n in names
             if any(
-                PerceivedName(n, v) not in missed and cached(PerceivedName(n, v)) is None
+                PerceivedName(n, v) not in missed[is_area]
+                and cached(PerceivedName(n, v), is_area) is None
                 for v in range(views)
             )
         ]
@@ -338,7 +348,8 @@ def _PerceivedParts(manifest, cache_dir: Path, params, seed: int, views: int, pr
         ) as pool:
             futures = {pool.submit(_PerceiveChunk, *task): task for task in tasks}
             for future in as_completed(futures):
-                names = futures[future][0]
+                names, is_area = futures[future][:2]
+                folder = folders[is_area]
                 seen = set()
                 for name, view, parts in future.result():
                     key = PerceivedName(name, view)
@@ -349,14 +360,15 @@ def _PerceivedParts(manifest, cache_dir: Path, params, seed: int, views: int, pr
                         base_height_m=parts[1],
                         signatures=parts[2],
                     )
-                missed |= {PerceivedName(n, v) for n in names for v in range(views)} - seen
-                missing_marker.write_text(json.dumps(sorted(missed)))
+                views_of = {PerceivedName(n, v) for n in names for v in range(views)}
+                missed[is_area] |= views_of - seen
+                (folder / "missing.json").write_text(json.dumps(sorted(missed[is_area])))
                 bar.update(len(names))
         bar.close()
     for _, names, is_area in kinds:
         for name in names:
             for view in range(views):
-                parts = cached(PerceivedName(name, view))
+                parts = cached(PerceivedName(name, view), is_area)
                 if parts is not None:
                     yield PerceivedName(name, view), is_area, parts
 

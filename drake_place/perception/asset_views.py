@@ -30,6 +30,11 @@ VIEW_AZIMUTHS_DEG = (0.0, -35.0, 35.0, -60.0, 60.0)
 ROBOT_DISTANCE_M = 2.0
 # Objects' clouds are voxelled to this (m) as the scorer voxels a scene's objects.
 OBJECT_VOXEL_M = 0.005
+# The version of each kind's views: a change of how they are perceived bumps it, so that
+# caches of the old views (semantic_data) are not read as the new ones. Areas 2: the survey
+# Kinects tile areas too large for one view within the depth range (perceive.SurveyTiles).
+AREA_VIEWS_VERSION = 2
+OBJECT_VIEWS_VERSION = 1
 # Objects per scan scenario (each scanned alone; the scenario only batches the stations).
 OBJECTS_PER_SCENARIO = 24
 

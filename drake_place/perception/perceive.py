@@ -22,6 +22,7 @@ import copy
 import dataclasses
 import json
 import logging
+import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -67,6 +68,14 @@ _LOG = logging.getLogger(__name__)
 SCAN_SPOT_SPACING_M = 10.0
 # Elevation of the side scan views above the horizontal (deg).
 SCAN_ELEVATION_DEG = 45.0
+# A survey Kinect stands this many times its tile's diagonal from the tile's centre, at least
+# SURVEY_MIN_DISTANCE_M (m), and sees the tile's far side within SURVEY_RANGE_M (m: the Kinect's
+# depth range, 3.5 m, less a margin for the noise); an area is split into at most
+# SURVEY_MAX_TILES_PER_AXIS tiles along x and along y.
+SURVEY_DISTANCE_FACTOR = 1.2
+SURVEY_MIN_DISTANCE_M = 1.4
+SURVEY_RANGE_M = 3.3
+SURVEY_MAX_TILES_PER_AXIS = 4
 
 
 @dataclass(frozen=True)
@@ -207,13 +216,52 @@ def AreaBoundingBox(station, area: str) -> tuple[np.ndarray, np.ndarray]:
     return p.min(axis=0), p.max(axis=0)
 
 
+def SurveyTiles(lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """(centre, diagonal) (m) of the tiles a survey Kinect looks at, one each, for an area of
+    bounding box [lo, hi] in W: the box itself when a Kinect at SURVEY_DISTANCE_FACTOR times
+    its diagonal sees all of it within SURVEY_RANGE_M, else its split along x and y into equal
+    tiles small enough for that (a floor of several metres seen from one distant view would
+    lie mostly beyond the Kinect's depth range)."""
+    size = hi - lo
+    counts = [1, 1]
+    while True:
+        tile = np.array([size[0] / counts[0], size[1] / counts[1], size[2]])
+        diagonal = float(np.linalg.norm(tile))
+        far = max(SURVEY_MIN_DISTANCE_M, SURVEY_DISTANCE_FACTOR * diagonal) + diagonal / 2
+        if far <= SURVEY_RANGE_M or max(counts) >= SURVEY_MAX_TILES_PER_AXIS:
+            break
+        axis = 0 if tile[0] >= tile[1] else 1
+        counts[axis] += 1
+    tiles = []
+    for i in range(counts[0]):
+        for j in range(counts[1]):
+            centre = lo + np.array([(i + 0.5) * tile[0], (j + 0.5) * tile[1], size[2] / 2])
+            tiles.append((centre, diagonal))
+    return tiles
+
+
+def SurveyCameraName(area: str, tile: int) -> str:
+    """The name of the survey Kinect of `area`'s tile `tile` (see SurveyTiles)."""
+    return f"survey_{area}" if tile == 0 else f"survey_{area}_tile{tile}"
+
+
+def SurveyedArea(camera: str, area_names: Sequence[str]) -> str | None:
+    """The area a survey Kinect named by `SurveyCameraName` looks at; None for other cameras."""
+    for area in area_names:
+        if camera == f"survey_{area}" or re.fullmatch(rf"survey_{re.escape(area)}_tile\d+", camera):
+            return area
+    return None
+
+
 def SurveyCameras(
     scenario: Scenario, package_xmls: Sequence[Path] = (), source: str = "scenario"
 ) -> dict[str, CameraConfig]:
-    """One Kinect per area of `scenario` (named `survey_AREA`), looking at the centre of the
-    area's bounding box from the robot's side, SCAN_ELEVATION_DEG above the horizontal, far
-    enough to see the whole box. Placed from the areas' geometry alone: a plant of the scene's
-    directives, without robot, objects, cameras or renderer."""
+    """Survey Kinects of each area of `scenario` (named by `SurveyCameraName`), each looking at
+    the centre of a tile of the area's bounding box (`SurveyTiles`: the whole box unless it is
+    too large for one view within the Kinect's range) from the robot's side,
+    SCAN_ELEVATION_DEG above the horizontal, far enough to see the whole tile. Placed from the
+    areas' geometry alone: a plant of the scene's directives, without robot, objects, cameras
+    or renderer."""
     areas_only = dataclasses.replace(
         scenario,
         robot=dataclasses.replace(scenario.robot, kind="none"),
@@ -222,19 +270,20 @@ def SurveyCameras(
     )
     geometry = MakeStation(areas_only, package_xmls=package_xmls, source=source)
     p_WR = np.asarray(scenario.robot.X_WB.GetDeterministicValue().translation())
+    elevation = np.radians(SCAN_ELEVATION_DEG)
     cameras = {}
     for area in geometry.area_names:
         lo, hi = AreaBoundingBox(geometry, area)
-        centre, size = (lo + hi) / 2, float(np.linalg.norm(hi - lo))
+        centre = (lo + hi) / 2
         towards = p_WR[:2] - centre[:2]
         towards = towards / np.linalg.norm(towards) if np.linalg.norm(towards) > 1e-6 else [-1.0, 0]
-        elevation = np.radians(SCAN_ELEVATION_DEG)
         direction = np.array([*(np.cos(elevation) * np.asarray(towards)), np.sin(elevation)])
-        eye = centre + direction * max(1.4, 1.2 * size)
-        name = f"survey_{area}"
-        cameras[name] = WorldCameraConfig(
-            KinectCameraConfig(name, "world"), name, LookAtPose(eye, centre)
-        )
+        for tile, (p_WT, diagonal) in enumerate(SurveyTiles(lo, hi)):
+            eye = p_WT + direction * max(SURVEY_MIN_DISTANCE_M, SURVEY_DISTANCE_FACTOR * diagonal)
+            name = SurveyCameraName(area, tile)
+            cameras[name] = WorldCameraConfig(
+                KinectCameraConfig(name, "world"), name, LookAtPose(eye, p_WT)
+            )
     return cameras
 
 
@@ -271,12 +320,12 @@ def PerceiveScenario(
     # Areas: the scene station's cameras, one view each, plus (with `survey_areas`) one survey
     # Kinect looking at each area from the robot's side, as the paper's robot turned to look.
     start = time.perf_counter()
-    survey: dict[str, str] = {}
+    cameras: dict[str, CameraConfig] = {}
     if survey_areas and scenario.area_kinds:
         cameras = SurveyCameras(scenario, package_xmls, source)
-        survey = {name: name.removeprefix("survey_") for name in cameras}
         scenario.cameras = dict(scenario.cameras) | cameras
     scene = MakeStation(scenario, package_xmls=package_xmls, source=source)
+    survey = {name: SurveyedArea(name, scene.area_names) for name in cameras}
     area_views = [
         StationCameraView(scene.diagram, c, (survey[c],) if c in survey else scene.area_names)
         for c in scene.camera_names

@@ -8,7 +8,7 @@ with Meshcat. Perception, scoring and planning run once, when the TaskLatch read
 the simulator initialises (t = 0); the controller reads the latched tasks, so nothing asks the
 pipeline again once the objects move.
 
-Cameras: the scenario's own, one survey Kinect per area (perception.perceive.SurveyCameras) and
+Cameras: the scenario's own, survey Kinects of each area (perception.perceive.SurveyCameras) and
 `scan_views` Kinects around each object's start pose (the paper's robot scanned the objects),
 each contributing only to the segment it looks at.
 
@@ -32,7 +32,12 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 
 from drake_place.perception.known_models import KnownModelsOfStation
-from drake_place.perception.perceive import SCAN_ELEVATION_DEG, ScanDistance, SurveyCameras
+from drake_place.perception.perceive import (
+    SCAN_ELEVATION_DEG,
+    ScanDistance,
+    SurveyCameras,
+    SurveyedArea,
+)
 from drake_place.perception.perception_system import AddPerceptionSystem, StationCameraView
 from drake_place.perception.preprocessing import PreprocessConfig
 from drake_place.perception.segmentation import LabelSegmentMap
@@ -262,7 +267,7 @@ def BuildPipeline(
     robot = station.robot
     if robot is None:
         raise ValueError(f"{source}: running a scenario needs a robot (robot.kind panda or polar)")
-    area_of_survey = {f"survey_{a}": a for a in station.area_names}
+    area_of_survey = {c: SurveyedArea(c, station.area_names) for c in survey}
     views = []
     for camera in station.camera_names:
         if camera in area_of_survey:

@@ -35,6 +35,7 @@ from drake_place.features.stability_features import (
     StabilityFeatureComputer,
     StabilityParams,
 )
+from drake_place.learning.placement_model import SoftSaturate
 from drake_place.perception.known_models import KnownClouds
 from drake_place.perception.perception_system import PerceivedScene
 from drake_place.perception.preprocessing import VoxelDownsample
@@ -67,7 +68,8 @@ SETTLE_MAX_SHIFT_M = 0.02
 # Per (object, area) pair, the best this many kept candidates (by stability) are settled.
 SETTLED_PER_PAIR = 200
 
-# |log psi_p| is saturated at this value (SVM margins; +-1 is the margin itself).
+# |log psi_p| is softly saturated at this value (SVM margins; +-1 is the margin itself): see
+# placement_model.SoftSaturate.
 SEMANTIC_CLIP = 2.0
 
 
@@ -136,8 +138,8 @@ def _potentials(model, stability_features: np.ndarray, semantic_features: np.nda
         return s, 0.0
     p = float(np.asarray(model.SemanticLogPotential(semantic_features[None]))[0])
     # An SVM margin beyond a few units is extrapolation, not confidence (the polynomial kernel
-    # grows without bound away from the training clouds): saturate it.
-    return s, float(np.clip(p, -SEMANTIC_CLIP, SEMANTIC_CLIP))
+    # grows without bound away from the training clouds): saturate it, keeping the order.
+    return s, float(SoftSaturate(p, -SEMANTIC_CLIP, SEMANTIC_CLIP))
 
 
 def _SemanticExtractor(model):
