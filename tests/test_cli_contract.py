@@ -6,6 +6,7 @@ progress bar on stderr."""
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import json
 import re
@@ -620,6 +621,14 @@ def test_solve_shows_progress_on_stderr(tmp_path):
     data = json.loads((tmp_path / "plan.json").read_text())
     assert [p["object"] for p in data["plan"]] == ["cup_1"]
     assert data["seed"] == 0 and data["not_perceived"] == []
+    # The model it used, by file and digest (the shipped default here).
+    from drake_place.learning import DefaultModelPath
+
+    shipped = DefaultModelPath().read_bytes()
+    assert data["model"] == {
+        "file": str(DefaultModelPath()),
+        "digest": hashlib.sha256(shipped).hexdigest()[:16],
+    }
 
 
 def test_perceive_shows_progress_on_stderr(perceived):

@@ -15,10 +15,12 @@ from drake_place.learning import IndependentSvms, JointSvm, MakeStabilityModel
 from drake_place.learning.model_file import ModelFileError, WriteModelFile
 from drake_place.learning.placement_model import (
     FORMAT,
+    SATURATION_MARGIN,
     VERSION,
     DefaultModelPath,
     LoadPlacementModel,
     PlacementModel,
+    SoftSaturate,
 )
 from drake_place.learning.semantic import SemanticSvm
 
@@ -159,6 +161,15 @@ def test_score_adds_the_two_log_potentials():
         model.Score(X, np.zeros((3, 7)))
 
 
+def test_soft_saturation_is_continuous_increasing_and_bounded():
+    values = np.array([-1e6, -30.0, -2.0, -1.0, 0.0, 1.0, 1.0 + 1e-9, 3.0, 1e6])
+    out = SoftSaturate(values, -1.0, 1.0)
+    assert np.all(np.diff(out) > 0)  # No ties, even far beyond the bounds.
+    np.testing.assert_array_equal(out[3:6], [-1.0, 0.0, 1.0])
+    assert abs(out[6] - (1.0 + 1e-9)) < 1e-15  # Slope 1 at the bound.
+    assert out[0] > -1.2 and out[-1] < 1.2  # Within the margin, 0.1 of the range of 2.
+
+
 def test_the_semantic_log_potential_is_bounded_to_its_training_range(tmp_path):
     model = _PlacementModel()
     X, _ = _Data(12, n=200, d=7)
@@ -167,7 +178,13 @@ def test_the_semantic_log_potential_is_bounded_to_its_training_range(tmp_path):
     model.semantic_range = (-1.5, 0.75)
     assert raw.min() < -1.5 and raw.max() > 0.75
     bounded = model.SemanticLogPotential(X)
-    np.testing.assert_array_equal(bounded, np.clip(raw, -1.5, 0.75))
+    # Inside the range unchanged; beyond it within the margin of the bound, order kept.
+    margin = SATURATION_MARGIN * 2.25
+    inside = (raw >= -1.5) & (raw <= 0.75)
+    np.testing.assert_array_equal(bounded[inside], raw[inside])
+    assert np.all(bounded > -1.5 - margin) and np.all(bounded < 0.75 + margin)
+    order = np.argsort(raw)
+    assert np.all(np.diff(bounded[order]) > 0)
     loaded = LoadPlacementModel(model.Save(tmp_path / "bounded.npz"))
     assert loaded.semantic_range == (-1.5, 0.75)
     np.testing.assert_array_equal(loaded.SemanticLogPotential(X), bounded)

@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from drake_place.io.json_output import CheckWritable, RunRecord, WriteJson
     from drake_place.pipeline.config import PipelineConfig
     from drake_place.pipeline.planning import PlanScenario, PlanToJson
-    from drake_place.scoring.model_loading import LoadPlacementModelForUser
+    from drake_place.scoring.model_loading import LoadPlacementModelForUser, ModelRecord
     from drake_place.visualization.scene_view import LoadUserScenario
     from station.scenario import ScenarioError
 
@@ -95,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": seed,
         "not_perceived": list(result.missing),
         "workers": config.workers,
+        "model": ModelRecord(args.model),
         "run": RunRecord(),
     }
     _LOG.info("seconds: %s", ", ".join(f"{k} {v:.2f}" for k, v in result.seconds.items()))

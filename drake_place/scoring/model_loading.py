@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 from drake_place.errors import UserError
@@ -19,3 +20,10 @@ def LoadPlacementModelForUser(path: Path | None):
         return LoadPlacementModel(path)
     except ModelFileError as e:
         raise UserError(str(e)) from e
+
+
+def ModelRecord(path: Path | None) -> dict:
+    """Which model a result used: `{"file": its path, "digest": the first 16 hex digits of its
+    SHA-256}` (the shipped default when `path` is None), as experiment records name it."""
+    path = Path(path) if path is not None else DefaultModelPath()
+    return {"file": str(path), "digest": hashlib.sha256(path.read_bytes()).hexdigest()[:16]}
