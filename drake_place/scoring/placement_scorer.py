@@ -361,7 +361,7 @@ def _ScoreDirect(
         c = sampled.candidates
         start = time.perf_counter()
         F = StabilityFeatureComputer(
-            obj.cloud_O, area.cloud_W, params, object_caches[k], area_caches[r]
+            obj.solid_O, area.cloud_W, params, object_caches[k], area_caches[r]
         ).Compute(c.X_WO)
         seconds["features"] += time.perf_counter() - start
         start = time.perf_counter()
@@ -505,7 +505,7 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
             continue
         c = sampled.candidates
         start = time.perf_counter()
-        F = ComputeStabilityFeatures(obj.cloud_O, base_cloud, c.X_WO, kind=kind)
+        F = ComputeStabilityFeatures(obj.solid_O, base_cloud, c.X_WO, kind=kind)
         seconds["features"] += time.perf_counter() - start
         # The semantic model was learnt on areas as bases only (the paper's semantic dataset):
         # a pile carries no preference of its own (log psi_p = 0), its stability alone.

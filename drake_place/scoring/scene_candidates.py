@@ -42,7 +42,10 @@ class ObjectCloud:
     X_OM: np.ndarray = field(default_factory=lambda: np.eye(4))  # The model frame M in O.
     # Perceived objects: points p_OP (m) of the underside the cameras could not see (see
     # HiddenUnderside), used where the object must not pass through its base (lowering and
-    # the penetration test), not for features. None: the cloud is the whole surface.
+    # the penetration test) and by the stability features (`solid_O`: the model learnt them
+    # on whole surfaces; a shell open below makes an upturned cup or bowl look as well seated
+    # as an upright one). Not by the semantic features (learnt on clouds as the cameras see
+    # them). None: the cloud is the whole surface.
     hidden_O: np.ndarray | None = None
     # Perceived objects: the visible points with the depth noise across the surface removed
     # (ProjectOntoLocalPlanes), with which the kept poses are settled onto their base (so that
@@ -67,7 +70,8 @@ class ObjectCloud:
 
     @property
     def solid_O(self) -> Cloud:
-        """The cloud with its hidden underside: what must not pass through a base."""
+        """The cloud with its hidden underside: what must not pass through a base, and what the
+        stability features see."""
         if self.hidden_O is None or not len(self.hidden_O):
             return self.cloud_O
         return Cloud(np.vstack([self.cloud_O.xyz, self.hidden_O]))
