@@ -173,20 +173,27 @@ def test_soft_saturation_is_continuous_increasing_and_bounded():
 def test_the_semantic_log_potential_is_bounded_to_its_training_range(tmp_path):
     model = _PlacementModel()
     X, _ = _Data(12, n=200, d=7)
-    X *= 50.0  # Far outside the training features: the kernel extrapolates.
-    raw = model.semantic.decision_function(X)
+    X *= 50.0  # Far outside the training features: the kernel would extrapolate.
+    semantic = model.semantic
+    # New features are clipped into the box the training features spanned.
+    low_X, high_X = semantic.feature_min_, semantic.feature_max_
+    assert np.any(X < low_X) and np.any(X > high_X)
+    np.testing.assert_array_equal(
+        semantic.decision_function(X),
+        JointSvm.decision_function(semantic, np.clip(X, low_X, high_X)),
+    )
+    raw = JointSvm.decision_function(semantic, X)  # Unclipped: far beyond the training scores.
+    train = semantic.decision_function(_Data(1, n=60, d=7)[0])  # Its training rows.
+    assert np.abs(raw).max() > 10 * np.abs(train).max()
+    # The log-potential saturates softly to the range of the training scores.
     model.semantic_range = (-1.5, 0.75)
-    assert raw.min() < -1.5 and raw.max() > 0.75
     bounded = model.SemanticLogPotential(X)
-    # Inside the range unchanged; beyond it within the margin of the bound, order kept.
+    np.testing.assert_array_equal(bounded, SoftSaturate(semantic.decision_function(X), -1.5, 0.75))
     margin = SATURATION_MARGIN * 2.25
-    inside = (raw >= -1.5) & (raw <= 0.75)
-    np.testing.assert_array_equal(bounded[inside], raw[inside])
     assert np.all(bounded > -1.5 - margin) and np.all(bounded < 0.75 + margin)
-    order = np.argsort(raw)
-    assert np.all(np.diff(bounded[order]) > 0)
     loaded = LoadPlacementModel(model.Save(tmp_path / "bounded.npz"))
     assert loaded.semantic_range == (-1.5, 0.75)
+    np.testing.assert_array_equal(loaded.semantic.feature_min_, low_X)
     np.testing.assert_array_equal(loaded.SemanticLogPotential(X), bounded)
 
 

@@ -35,6 +35,7 @@ from drake_place.evaluation.metrics import (
 from drake_place.evaluation.results import ExperimentResult, MakeRow
 from drake_place.evaluation.splits import LeaveOneObjectOut, Split
 from drake_place.evaluation.stability_experiments import KERNEL_PREFIX, ModelFactory
+from drake_place.learning.placement_model import SoftSaturate
 from drake_place.learning.semantic import SemanticSvm
 from drake_place.learning.semantic_data import SemanticFeatures
 from station.generators.library import LoadLibrary
@@ -94,10 +95,12 @@ def SemanticGroupColumns(feature_names: Sequence[str]) -> dict[str, np.ndarray]:
 
 
 def BoundedDecisions(estimator, X_train: np.ndarray, X_test: np.ndarray) -> np.ndarray:
-    """The fitted estimator's decision values on X_test, clipped to their range on X_train: a
-    pair unlike any in training gets at most the best training score, not an extrapolation."""
+    """The fitted estimator's decision values on X_test, softly saturated to their range on
+    X_train (as `PlacementModel.SemanticLogPotential`): a pair unlike any in training gets
+    little more than the best training score, not an extrapolation, and keeps its order."""
     train = estimator.decision_function(X_train, tasks=None)
-    return np.clip(estimator.decision_function(X_test, tasks=None), train.min(), train.max())
+    test = estimator.decision_function(X_test, tasks=None)
+    return SoftSaturate(test, float(train.min()), float(train.max()))
 
 
 def _extents(lo: Sequence[float], hi: Sequence[float]) -> np.ndarray:
