@@ -6,6 +6,14 @@ import pytest
 from drake_place.learning import semantic_data
 from drake_place.learning.semantic_data import LoadSemanticData, PerceivedName
 from drake_place.perception.asset_views import PerceiveAreaViews, PerceiveObjectViews
+from drake_place.perception.perceive import (
+    SURVEY_DISTANCE_FACTOR,
+    SURVEY_MIN_DISTANCE_M,
+    SURVEY_RANGE_M,
+    SurveyCameraName,
+    SurveyedArea,
+    SurveyTiles,
+)
 
 
 def test_an_area_view_is_a_noisy_partial_view_inside_the_area(library):
@@ -59,3 +67,32 @@ def test_a_view_out_of_range_is_refused(library):
     area = library.areas["pen_holder_cup_1"]
     with pytest.raises(ValueError, match="view 5: expected 0..4"):
         list(PerceiveAreaViews([area], 10, seed=0))
+
+
+def test_a_large_floor_is_seen_whole_through_tiled_survey_kinects(library):
+    """A 2.8 m floor seen from one Kinect far enough to frame it would lie beyond the depth
+    range (3.5 m); its survey is tiled, and together the tiles see nearly all of it."""
+    floor = library.areas["floor_ground_2"]
+    lo, hi = np.asarray(floor.bbox_min), np.asarray(floor.bbox_max)
+    tiles = SurveyTiles(lo, hi)
+    assert len(tiles) > 1
+    for centre, diagonal in tiles:
+        assert np.all(centre >= lo) and np.all(centre <= hi)
+        far = max(SURVEY_MIN_DISTANCE_M, SURVEY_DISTANCE_FACTOR * diagonal) + diagonal / 2
+        assert far <= SURVEY_RANGE_M
+    # A table fits one view.
+    table = library.areas["flat_surface_table_1"]
+    assert len(SurveyTiles(np.asarray(table.bbox_min), np.asarray(table.bbox_max))) == 1
+    [(_, _, cloud)] = PerceiveAreaViews([floor], 1, seed=0)
+    cell_m = 0.05
+    cells = {tuple(c) for c in np.floor(cloud.xyz[:, :2] / cell_m).astype(int)}
+    covered = len(cells) * cell_m**2 / np.prod(hi[:2] - lo[:2])
+    assert covered > 0.9, f"{covered:.0%} of the floor seen"
+
+
+def test_survey_camera_names_map_back_to_their_area():
+    areas = ["floor", "floor_2", "table"]
+    names = [SurveyCameraName("floor", 0), SurveyCameraName("floor", 3)]
+    names += [SurveyCameraName("floor_2", 1), SurveyCameraName("table", 0)]
+    assert [SurveyedArea(n, areas) for n in names] == ["floor", "floor", "floor_2", "table"]
+    assert SurveyedArea("polar_kinect", areas) is None
