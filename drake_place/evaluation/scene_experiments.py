@@ -251,8 +251,12 @@ def SceneRows(records: Sequence[dict], table: str, paper_of) -> list[dict]:
             failures: dict[str, int] = {}
             for r in mine:
                 for o in r["objects"]:
-                    if o.get("failure"):
-                        failures[o["failure"]] = failures.get(o["failure"], 0) + 1
+                    # Stable but on an area not graded good for it: a failure of semantics.
+                    failure = o.get("failure") or (
+                        "wrong_area" if o.get("placed") and not o.get("correct") else None
+                    )
+                    if failure:
+                        failures[failure] = failures.get(failure, 0) + 1
             # From the judged objects of the records (so the rubric can be re-applied).
             judged = [(Percentages(r["objects"]), RubricScore(r["objects"])[0]) for r in mine]
             judged = [j if r["objects"] else ({}, 0.0) for j, r in zip(judged, mine, strict=True)]
@@ -316,12 +320,41 @@ def SceneMarkdown(title: str, rows: Sequence[dict], notes: Sequence[str]) -> str
             f"{both('correct', '.0f')} | {_fmt(r.get('preferred'), '.0f')} | "
             f"{both('score', '.1f')} | {_fmt(r.get('unplaced'), '.1f')} |"
         )
+    lines += _FailureLines(rows)
     figures = [r for r in rows if r["paper"].get("figure")]
     if figures:
         lines += ["", "## The paper's figures", ""]
         lines += [f"- {r['scene']}: {r['paper']['figure']}" for r in figures]
     lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
     return "\n".join(lines) + "\n"
+
+
+def _FailureLines(rows: Sequence[dict]) -> list[str]:
+    """A table of each method's failure classes summed over its scenes' trials (nothing when
+    the rows carry none)."""
+    totals: dict[str, dict[str, int]] = {}
+    for r in rows:
+        if r["scene"] != "average" and "failures" in r:
+            mine = totals.setdefault(r["method"], {"objects": 0})
+            mine["objects"] += r.get("objects", 0) * r.get("trials", 1)
+            for failure, count in r["failures"].items():
+                mine[failure] = mine.get(failure, 0) + count
+    classes = sorted({k for t in totals.values() for k in t} - {"objects"})
+    if not classes:
+        return []
+    lines = ["", "## Failure classes", ""]
+    lines.append("| method | objects | " + " | ".join(classes) + " |")
+    lines.append("|---|---|" + "---|" * len(classes))
+    for method, t in totals.items():
+        counts = " | ".join(str(t.get(c, 0)) for c in classes)
+        lines.append(f"| {method} | {t['objects']} | {counts} |")
+    lines += [
+        "",
+        "Objects over all scenes and trials. A stable object on an area its category is not "
+        "graded good on is `wrong_area`; the others are the stage at which the object failed "
+        "(perception: not seen; program: left out; unstable: released but did not stay).",
+    ]
+    return lines
 
 
 SCENE_NOTES = [
