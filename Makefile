@@ -100,15 +100,16 @@ clean:
 
 # The shipped default placement model, drake_place/models/default_model.npz (see the README
 # there), reproduced exactly: the shared-sparsity stability SVM on the single-object dataset
-# (600 placements per pair) and the polynomial semantic SVM on the semantic dataset, both
+# (600 placements per pair) and the polynomial semantic SVM on the semantic dataset, also taught
+# every pair as 3 views of a scene's Kinects see it (--semantic-perceived-views 3), both
 # Platt-calibrated into log-probabilities. Builds both datasets into out/datasets/ first
-# (resumable; about 20 min on 2 cores), unless
-# SINGLE_OBJECT and SEMANTIC name built dataset folders.
+# (resumable; about 20 min on 2 cores) and perceives the library's assets once (cached beside
+# the semantic dataset), unless SINGLE_OBJECT and SEMANTIC name built dataset folders.
 SINGLE_OBJECT ?= single_object
 SEMANTIC ?= semantic
 .PHONY: default-model
 default-model: setup
 	$(VENV)/bin/drake-place train $(SINGLE_OBJECT) --placements-per-pair 600 --workers 2 \
 	  --semantic $(SEMANTIC) --model shared --kernel linear --C 1 --lambda-s 1 --lambda-b 10 \
-	  --semantic-kernel poly --semantic-C 1 --seed 0 --calibrate \
+	  --semantic-kernel poly --semantic-C 1 --seed 0 --calibrate --semantic-perceived-views 3 \
 	  --out drake_place/models/default_model.npz --json out/default_model.json

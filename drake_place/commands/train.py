@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import logging
 from pathlib import Path
 
@@ -121,7 +122,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from drake_place.errors import UserError
-    from drake_place.io.json_output import CheckWritable, WriteJson
+    from drake_place.io.json_output import CheckWritable, RunRecord, WriteJson
     from drake_place.learning.model_file import ModelFileError
     from drake_place.learning.training import (
         ResolveDataset,
@@ -190,6 +191,8 @@ def run(args: argparse.Namespace) -> int:
             "model_file": str(path),
             "stability_dataset": str(stability_dir),
             "semantic_dataset": None if semantic_dir is None else str(semantic_dir),
+            "model_digest": hashlib.sha256(path.read_bytes()).hexdigest()[:16],
+            "run": RunRecord(),
         }
         WriteJson(args.json, result)
     return 0
