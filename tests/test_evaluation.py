@@ -446,7 +446,7 @@ def test_table1_and_table5_on_the_synthetic_dataset(stability_dir, stability_dat
     assert "poly-all" not in Markdown(table5) and "(0.96)" in Markdown(table5)
 
 
-def test_table6_with_synthetic_semantic_features():
+def test_table6_with_synthetic_semantic_features(tmp_path):
     from drake_place.evaluation.semantic_experiments import RunTable6
     from drake_place.features.semantic_features import feature_names
     from station.generators.library import LoadLibrary
@@ -507,6 +507,17 @@ def test_table6_with_synthetic_semantic_features():
     loco = [r for r in result.rows if r["scenario"] == "leave-one-category-out"]
     assert {(r["method"], r["kernel"]) for r in loco} == {("all", "linear"), ("all", "poly")}
     assert all(r["paper"]["AUC"] is None for r in loco)
+
+    # Resumable: with a fold cache, a second run fits nothing and gives the same rows.
+    cache = tmp_path / "folds"
+    first = RunTable6(Path("unused"), make_model=StandInModel, load=load, fold_cache=cache)
+    assert len(list(cache.glob("*.npz"))) == len(objects) + 3 + len(areas)  # One per fold.
+
+    def refuse(*args):
+        raise AssertionError("a cached fold was fitted again")
+
+    again = RunTable6(Path("unused"), make_model=refuse, load=load, fold_cache=cache)
+    assert again.rows == first.rows
 
 
 def test_evaluate_without_a_dataset_says_how_to_build_it(tmp_path, capsys):

@@ -19,6 +19,9 @@ and minimum features (4 x its size); the base's height above the ground is in `a
 
 from __future__ import annotations
 
+import hashlib
+import json
+import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -35,6 +38,7 @@ from drake_place.evaluation.metrics import (
 from drake_place.evaluation.results import ExperimentResult, MakeRow
 from drake_place.evaluation.splits import LeaveOneObjectOut, Split
 from drake_place.evaluation.stability_experiments import KERNEL_PREFIX, ModelFactory
+from drake_place.labeling.dataset_build import AtomicSavez
 from drake_place.learning.placement_model import SoftSaturate
 from drake_place.learning.semantic import SemanticSvm
 from drake_place.learning.semantic_data import SemanticFeatures
@@ -103,6 +107,49 @@ def BoundedDecisions(estimator, X_train: np.ndarray, X_test: np.ndarray) -> np.n
     return SoftSaturate(test, float(train.min()), float(train.max()))
 
 
+# Bumped when a fold's scores would change for the same inputs (the model, the bounding, the
+# features): the fold cache of an older version is not read.
+FOLD_CACHE_VERSION = 2
+
+
+def DefaultFoldCache(dataset_dir: Path, seed: int, vocabulary: str, *model_lists) -> Path:
+    """The folder of Table VI's fold scores for these inputs, beside the dataset:
+    `DATASET/experiment_cache/table6_<digest of the spec, seed, vocabulary, models, version>`."""
+    manifest = json.loads((Path(dataset_dir) / "manifest.json").read_text())
+    key = json.dumps(
+        [manifest.get("spec_digest"), seed, vocabulary, [list(m) for m in model_lists]]
+        + [FOLD_CACHE_VERSION]
+    )
+    digest = hashlib.sha256(key.encode()).hexdigest()[:12]
+    return Path(dataset_dir) / "experiment_cache" / f"table6_{digest}"
+
+
+def _FoldFile(cache: Path, scenario: str, split_name: str) -> Path:
+    return cache / (re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{scenario}__{split_name}") + ".npz")
+
+
+def _ReadFold(cache, scenario, split_name, fold_models, n_test) -> dict | None:
+    """The cached test scores of one fold per model, or None when not (all) cached."""
+    if cache is None:
+        return None
+    path = _FoldFile(cache, scenario, split_name)
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as data:
+            out = {(g, k): np.asarray(data[f"{g}__{k}"]) for g, k in fold_models}
+    except (OSError, KeyError, ValueError):
+        return None
+    return out if all(len(v) == n_test for v in out.values()) else None
+
+
+def _WriteFold(cache, scenario, split_name, fold_models, scores, test) -> None:
+    if cache is None:
+        return
+    arrays = {f"{g}__{k}": scores[(scenario, (g, k))][test] for g, k in fold_models}
+    AtomicSavez(_FoldFile(cache, scenario, split_name), **arrays)
+
+
 def _extents(lo: Sequence[float], hi: Sequence[float]) -> np.ndarray:
     return np.subtract(hi, lo)
 
@@ -117,6 +164,7 @@ def RunTable6(
     vocabulary: str = "category",
     progress: bool = True,
     area_models: Sequence[tuple[str, str]] = (("all", "poly"),),
+    fold_cache: Path | None = None,
 ) -> ExperimentResult:
     """Table VI: area selection per object category (AUC), leave-one-object-out.
 
@@ -131,10 +179,14 @@ def RunTable6(
     pair of the test area out of training, and its cloud out of the vocabulary: an area the
     model has never seen, as every scene's areas are to a deployed model); rows without the
     paper's figures. Every learnt score is bounded to the range of the fold's decision values
-    on its training pairs (`BoundedDecisions`), as the scorer bounds the shipped model's."""
-    make_model = make_model or SemanticModelFactory()
-    load = load or DefaultSemanticLoader
-    X, grade, object_id, area_id, manifest, feature_names = load(Path(dataset_dir), seed, None)
+    on its training pairs (`BoundedDecisions`), as the scorer bounds the shipped model's.
+
+    Resumable: each fold's test scores are saved in `fold_cache` (default, with the project's
+    own model and loader: `DefaultFoldCache`, beside the dataset) as it ends, and a later run
+    with the same inputs reads them instead of running the fold again."""
+    X, grade, object_id, area_id, manifest, feature_names = (load or DefaultSemanticLoader)(
+        Path(dataset_dir), seed, None
+    )
     X = np.asarray(X, dtype=float)
     object_id, area_id = np.asarray(object_id), np.asarray(area_id)
     valid = np.asarray(grade) >= 2
@@ -218,8 +270,19 @@ def RunTable6(
             split = Split(f"leave out {manifest['areas'][a]}", np.flatnonzero(area_id != a), test)
             folds.append(("leave-one-area-out", split, area_models))
     scores = {(scenario, m): np.zeros(len(valid)) for scenario, _, ms in folds for m in ms}
+    if fold_cache is None and make_model is None and load is None:
+        fold_cache = DefaultFoldCache(
+            Path(dataset_dir), seed, vocabulary, models, category_models, area_models
+        )
+    make_model = make_model or SemanticModelFactory()
+    load = load or DefaultSemanticLoader
     for scenario, split, fold_models in tqdm(folds, desc="table6 folds", disable=not progress):
         if not fold_models or len(np.unique(y[split.train])) < 2:
+            continue
+        cached = _ReadFold(fold_cache, scenario, split.name, fold_models, len(split.test))
+        if cached is not None:
+            for model_key, values in cached.items():
+                scores[(scenario, model_key)][split.test] = values
             continue
         if scenario == "leave-one-object-out":
             X_fold = fold_features(*vocabulary_fold(int(object_id[split.test][0])))
@@ -235,6 +298,7 @@ def RunTable6(
             scores[(scenario, (group, kernel))][split.test] = BoundedDecisions(
                 estimator, train, X_fold[split.test][:, columns[group]]
             )
+        _WriteFold(fold_cache, scenario, split.name, fold_models, scores, split.test)
     for (scenario, (group, kernel)), s in scores.items():
         add(group, kernel, s, scenario)
     return ExperimentResult(
@@ -249,8 +313,9 @@ def RunTable6(
             "Leave-one-object-out (the paper's protocol; siblings of the test object stay in "
             "training); leave-one-category-out rows (ours) hold out its whole category; "
             "leave-one-area-out rows (ours) hold out one area (its pairs and its cloud), so each "
-            "area is scored by a model that has never seen it. Learnt scores are clipped to "
-            "the range of the fold's training scores. "
+            "area is scored by a model that has never seen it. A test pair's features are "
+            "clipped into the box of the fold's training features, and its score saturates "
+            "softly to the range of the fold's training scores, as the shipped model's do. "
             "`average` is the mean over categories. The paper's 16 "
             "categories are not ours (its headers are illegible in our copy), so only its "
             "averages stand beside ours.",
