@@ -313,3 +313,20 @@ def test_a_partial_view_is_never_lowered_through_its_base():
     sunk = SampleDirect(shell, table, locations, spacing_m=0.04, seed=0)
     X_sunk = sunk.candidates.X_WO @ obj.X_OM
     assert np.einsum("nij,kj->nki", X_sunk, corners_M)[..., 2].min() < 0.4 - 0.02
+
+
+def test_an_object_on_a_pile_is_preferred_as_on_the_area_of_its_base():
+    from drake_place.scoring.placement_scorer import PilePreference
+
+    # Object 0 (a book) on areas 0 (a table, -0.1) and 1 (a closet rod, -5); object 1 (a
+    # hanger) best on area 1; object 2 only on area 0; object 3 has no direct candidate.
+    direct = {
+        "object": np.array([0, 0, 1, 1, 2]),
+        "area": np.array([0, 1, 0, 1, 0]),
+        "stability": np.array([-1.0, -1.0, -2.0, -0.5, -1.0]),
+        "preference": np.array([-0.1, -5.0, -3.0, -0.2, -0.3]),
+    }
+    assert PilePreference(direct, 0, 1) == -5.0  # The book on a hanger in the closet.
+    assert PilePreference(direct, 0, 2) == -0.1  # The book on what stands on the table.
+    assert PilePreference(direct, 2, 1) == -0.3  # No candidate on the rod: its worst.
+    assert PilePreference(direct, 3, 0) == 0.0

@@ -447,6 +447,23 @@ def _best_configurations(direct: dict, i: int, count: int) -> list[int]:
     return sorted(best, key=lambda j: -best[j])[:count]
 
 
+def PilePreference(direct: dict, i: int, r: int) -> float:
+    """log psi_p of object i on a pile whose base is object r: that of i on the area of r's
+    best direct candidate (where r most likely goes), or i's worst over its areas when i has
+    no candidate there; 0 when i has no direct candidate at all."""
+    rows_i = np.flatnonzero(direct["object"] == i)
+    if not len(rows_i):
+        return 0.0
+    rows_r = np.flatnonzero(direct["object"] == r)
+    if len(rows_r):
+        total = direct["stability"][rows_r] + direct["preference"][rows_r]
+        area = direct["area"][rows_r[int(np.argmax(total))]]
+        there = rows_i[direct["area"][rows_i] == area]
+        if len(there):
+            return float(direct["preference"][there[0]])
+    return float(direct["preference"][rows_i].min())
+
+
 def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, progress):
     """Stacked candidates: each object on the closest larger objects' stackable configurations,
     one candidate (the best location) per (object, configuration, base, base configuration)."""
@@ -508,10 +525,12 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
         F = ComputeStabilityFeatures(obj.solid_O, base_cloud, c.X_WO, kind=kind)
         seconds["features"] += time.perf_counter() - start
         # The semantic model was learnt on areas as bases only (the paper's semantic dataset):
-        # a pile carries no preference of its own (log psi_p = 0), its stability alone.
+        # an object on a pile is preferred as on the area the pile stands on, taken to be the
+        # base's best area (PilePreference; a pile free of preference would make any pile a
+        # way round every semantic penalty: books on hangers in a closet).
         start = time.perf_counter()
         s, _ = _potentials(model, F, None)
-        p = 0.0
+        p = PilePreference(direct, i, r)
         seconds["score"] += time.perf_counter() - start
         num_scored += len(c)
         # Sampled in the pile frame C (W's axes, O_base at the origin, the base rotated by
