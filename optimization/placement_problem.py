@@ -15,7 +15,10 @@ learning: nothing here knows about clouds, features or Drake systems.
   both be chosen (the placed volumes are the footprints extruded over the area, so they intersect
   exactly when the footprints do).
 - A stacked candidate puts object i in configuration j on object r in configuration t, at
-  location k on r's top (an index the scorer chose; the optimiser only reports it back).
+  location k on r's top (an index the scorer chose; the optimiser only reports it back). It needs
+  r placed in configuration t by a placement that can carry a pile: a direct candidate flagged
+  `carries_pile` (resting on its area across its footprint, not hung from a closet's rod or
+  balanced on a rail), or a stacked one.
 - Every candidate carries two learnt log-potential differences, `stability` (log psi_s) and
   `preference` (log psi_p); its weight in the objective is their sum, so a placement scores well
   when it is stable AND preferred. Weights may be negative.
@@ -89,6 +92,7 @@ class DirectCandidate:
     location: int
     stability: float  # log psi_s difference
     preference: float = 0.0  # log psi_p difference
+    carries_pile: bool = True  # see DirectCandidates.carries_pile
 
 
 @dataclass(frozen=True)
@@ -108,6 +112,15 @@ def _int_column(values) -> np.ndarray:
     return np.asarray(values, dtype=np.int64).reshape(-1)
 
 
+def _flag_column(values, name: str, n: int) -> np.ndarray:
+    if values is None:
+        return np.ones(n, dtype=bool)
+    column = np.asarray(values).reshape(-1)
+    if column.dtype != bool and not np.all(np.isin(column, (0, 1))):
+        raise ValueError(f"candidate field '{name}' must be boolean")
+    return column.astype(bool)
+
+
 def _float_column(values, name: str, n: int) -> np.ndarray:
     if values is None:
         return np.zeros(n)
@@ -121,16 +134,24 @@ def _float_column(values, name: str, n: int) -> np.ndarray:
 class _CandidateColumns:
     """What direct and stacked candidates share: columns of equal length (integer indices,
     then the float `stability` and `preference`), checked on construction; the weight; row
-    subsets. Subclasses are frozen dataclasses that name their columns."""
+    subsets. Subclasses are frozen dataclasses that name their columns; boolean flags (None:
+    all true) come last."""
 
     KIND = ""
 
     def __post_init__(self) -> None:
         names = [f.name for f in dataclasses.fields(self)]
-        columns = {n: _int_column(getattr(self, n)) for n in names if n not in _FLOAT_COLUMNS}
+        columns = {
+            n: _int_column(getattr(self, n))
+            for n in names
+            if n not in _FLOAT_COLUMNS and n not in _FLAG_COLUMNS
+        }
         n = len(columns["object_index"])
         for name in _FLOAT_COLUMNS:
             columns[name] = _float_column(getattr(self, name), name, n)
+        for name in _FLAG_COLUMNS:
+            if name in names:
+                columns[name] = _flag_column(getattr(self, name), name, n)
         for name, column in columns.items():
             if len(column) != n:
                 raise ValueError(
@@ -155,11 +176,16 @@ class _CandidateColumns:
     def Empty(cls):
         """No candidates."""
         z = np.zeros(0, dtype=np.int64)
-        names = [f.name for f in dataclasses.fields(cls) if f.name not in _FLOAT_COLUMNS]
+        names = [
+            f.name
+            for f in dataclasses.fields(cls)
+            if f.name not in _FLOAT_COLUMNS and f.name not in _FLAG_COLUMNS
+        ]
         return cls(**dict.fromkeys(names, z), stability=np.zeros(0))
 
 
 _FLOAT_COLUMNS = ("stability", "preference")
+_FLAG_COLUMNS = ("carries_pile",)
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,6 +200,9 @@ class DirectCandidates(_CandidateColumns):
     location: np.ndarray  # (n,) k, index into that area's locations
     stability: np.ndarray  # (n,) log psi_s difference
     preference: np.ndarray | None = None  # (n,) log psi_p difference; None means zeros
+    # (n,) whether the object, placed so, can carry a pile: it rests on the area across its
+    # footprint (not hung from a rod or balanced on a rail). None means all can.
+    carries_pile: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -283,6 +312,7 @@ class PlacementProblem:
             location=[c.location for c in direct],
             stability=[c.stability for c in direct],
             preference=[c.preference for c in direct],
+            carries_pile=[c.carries_pile for c in direct],
         )
         s = StackedCandidates(
             object_index=[object_index[c.object] for c in stacked],

@@ -141,7 +141,17 @@ def PairViolations(problem: PlacementProblem, a: PlacedObject, b: PlacedObject) 
                     f"{top.object} needs {base.object} in configuration "
                     f"{top.base_configuration}, but it is in {base.configuration}"
                 )
+            elif base.base_kind == "area" and not _CarriesPile(problem, base.candidate):
+                out.append(
+                    f"{top.object} rests on {base.object}, whose placement on {base.base} "
+                    "cannot carry a pile"
+                )
     return out
+
+
+def _CarriesPile(problem: PlacementProblem, row: int) -> bool:
+    d = problem.direct
+    return not 0 <= row < len(d) or bool(d.carries_pile[row])
 
 
 def StackingOrderViolations(problem: PlacementProblem, p: PlacedObject) -> list[str]:

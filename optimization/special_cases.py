@@ -160,7 +160,11 @@ def _pile_tables(problem: PlacementProblem, top_k: int | None):
     pruned = PruneCandidates(problem, top_k)
     direct: dict[tuple[int, int], int] = {}
     d = problem.direct
-    for row in pruned.direct_rows:
+    # The bottom of a pile of two or more carries it.
+    rows = pruned.direct_rows
+    if len(problem.objects) > 1:
+        rows = rows[d.carries_pile[rows]]
+    for row in rows:
         node = (int(d.object_index[row]), int(d.configuration[row]))
         if node not in direct or d.weight[row] > d.weight[direct[node]]:
             direct[node] = int(row)

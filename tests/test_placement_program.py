@@ -3,6 +3,7 @@ infeasible input, pruning, the program's structure and the PlacementPlanner syst
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -35,6 +36,7 @@ from optimization import (
 )
 from optimization.column_generation import MAX_BINDING_ENTRIES
 from optimization.milp_translation import TranslateLinearProgram
+from optimization.plan_checker import PairViolations
 from optimization.solve_placement import SolveHighs, SolveRelaxationClp
 
 HALF_EXTENTS = st.sampled_from([0.03, 0.05, 0.08])
@@ -74,6 +76,7 @@ def tiny_problems(draw, max_objects=4, max_areas=2, spacing_m=0.1, stacking=True
                     area.name,
                     draw(st.integers(0, len(area.locations_xy_m) - 1)),
                     draw(WEIGHTS),
+                    carries_pile=draw(st.booleans()),
                 )
             )
         if not stacking or n < 2:
@@ -262,6 +265,40 @@ def test_a_large_plate_never_goes_on_a_small_cup():
         assert plan.ForObject("cup").base == "plate"
         assert plan.ForObject("plate").base == "shelf"
         assert CheckPlan(problem, plan) == []
+
+
+def test_nothing_stacks_on_a_hanger_hung_from_the_rod():
+    flat = ObjectConfiguration((0.20, 0.10))
+    objects = [
+        PlacementObject("hanger", (flat,)),
+        PlacementObject("book", (ObjectConfiguration((0.10, 0.07)),)),
+    ]
+    closet = PlacingArea("closet", ((0.0, 0.0), (0.5, 0.0)))  # 0: the rod, 1: the shelf
+    direct = [
+        DirectCandidate("hanger", 0, "closet", 0, 3.0, carries_pile=False),
+        DirectCandidate("hanger", 0, "closet", 1, 1.0),
+        DirectCandidate("book", 0, "closet", 1, 0.5),
+    ]
+    stacked = [StackedCandidate("book", 0, "hanger", 0, 0, 2.0)]
+    problem = PlacementProblem.FromRecords(objects, [closet], direct, stacked)
+    for solver in ("lp", "exact", "bnb"):
+        plan = SolvePlacement(problem, solver=solver, top_k=None)
+        assert CheckPlan(problem, plan) == []
+        # The book on the hanger only with the hanger on the shelf (1 + 2), not on the rod
+        # (3 + 2); the hanger on the rod and the book on the shelf (3 + 0.5) is better still.
+        assert plan.objective == pytest.approx(3.5)
+        assert plan.ForObject("book").base == "closet"
+    assert BruteForcePlan(problem).objective == pytest.approx(3.5)
+    pile = SolveSinglePile(problem, top_k=None)
+    assert pile.ForObject("hanger").location == 1 and pile.objective == pytest.approx(3.0)
+    on_rod = dataclasses.replace(
+        pile.placements[0] if pile.placements[0].object == "hanger" else pile.placements[1],
+        location=0,
+        candidate=0,
+        weight=3.0,
+    )
+    book = pile.ForObject("book")
+    assert any("cannot carry a pile" in v for v in PairViolations(problem, on_rod, book))
 
 
 def test_nothing_stacks_on_a_vertical_book():

@@ -21,6 +21,7 @@ from pydrake.math import RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 from tqdm import tqdm
 
+from drake_place.candidates.pile_support import CarriesPile, ProbePoints
 from drake_place.candidates.sampling import (
     BaseSurface,
     CheckedConfigurations,
@@ -224,7 +225,9 @@ def ScorePlacements(
     direct_rows, num_scored = _ScoreDirectInParallel(
         objects, areas, locations, model, config, semantic, seconds, progress, workers, scheduler
     )
-    direct = _concatenate(direct_rows, ("object", "configuration", "area", "location"))
+    direct = _concatenate(
+        direct_rows, ("object", "configuration", "area", "location"), ("carries_pile",)
+    )
     stacked = {}
     if config.stacking and len(objects) > 1:
         stacked, stack_seconds, stack_scored = _ScoreStacks(
@@ -246,6 +249,7 @@ def ScorePlacements(
             location=direct["location"],
             stability=direct["stability"],
             preference=direct["preference"],
+            carries_pile=direct["carries_pile"],
         ),
         stacked=StackedCandidates(
             object_index=stacked["object"],
@@ -379,6 +383,11 @@ def _ScoreDirect(
             best = slice(0, SETTLED_PER_PAIR)
             X_WO[best] = _Settled(obj, area, settle[r], X_WO[best])
             seconds["sample"] += time.perf_counter() - start
+        start = time.perf_counter()
+        if "pile_probe" not in object_caches[k]:
+            object_caches[k]["pile_probe"] = ProbePoints(obj.solid_O.xyz)
+        carries = CarriesPile(object_caches[k]["pile_probe"], X_WO, surfaces[r])
+        seconds["sample"] += time.perf_counter() - start
         rows.append(
             {
                 "object": np.full(len(keep), i),
@@ -388,6 +397,7 @@ def _ScoreDirect(
                 "stability": s[keep],
                 "preference": np.full(len(keep), p),
                 "X_WO": X_WO,
+                "carries_pile": carries,
             }
         )
     return rows, seconds, num_scored
@@ -423,15 +433,21 @@ def _InWorkspace(sampled: DirectCandidateSet, config: ScorerConfig) -> DirectCan
     return DirectCandidateSet(sampled.candidates.select(keep), sampled.location[keep])
 
 
-def _concatenate(rows: list[dict], int_keys: Sequence[str]) -> dict[str, np.ndarray]:
-    keys = (*int_keys, "location", "stability", "preference", "X_WO")
+def _concatenate(
+    rows: list[dict], int_keys: Sequence[str], flag_keys: Sequence[str] = ()
+) -> dict[str, np.ndarray]:
+    keys = (*int_keys, "location", "stability", "preference", "X_WO", *flag_keys)
     if not rows:
         empty = {k: np.zeros(0, dtype=np.int64) for k in (*int_keys, "location")}
-        return empty | {
-            "stability": np.zeros(0),
-            "preference": np.zeros(0),
-            "X_WO": np.zeros((0, 4, 4)),
-        }
+        return (
+            empty
+            | {
+                "stability": np.zeros(0),
+                "preference": np.zeros(0),
+                "X_WO": np.zeros((0, 4, 4)),
+            }
+            | {k: np.zeros(0, dtype=bool) for k in flag_keys}
+        )
     return {k: np.concatenate([r[k] for r in rows]) for k in keys}
 
 
