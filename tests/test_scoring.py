@@ -315,6 +315,31 @@ def test_a_partial_view_is_never_lowered_through_its_base():
     assert np.einsum("nij,kj->nki", X_sunk, corners_M)[..., 2].min() < 0.4 - 0.02
 
 
+def test_no_candidate_hangs_its_centroid_over_the_edge_of_the_area():
+    """A candy cane's hook can hold it on a desk's edge when it is lowered at a location whose
+    cell centre lies beyond the edge; given the area's surface, no kept candidate has its
+    centroid over nothing (and without the check some do: the test can fail)."""
+    from drake_place.candidates.sampling import BaseSurface
+    from drake_place.scoring.scene_candidates import CentroidOverArea, SampleDirect
+
+    stick = _box_cloud((0.16, 0.01, 0.01), spacing=0.004)
+    X_WM = np.eye(4)
+    X_WM[:3, 3] = [0.0, 0.6, 0.3]
+    obj = ObjectCloud.FromWorldCloud("stick", stick.transformed(X_WM), X_WM)
+    table = AreaCloud("table", _table_cloud(size=(0.54, 0.34), z=0.4, spacing=0.005))
+    xy = table.cloud_W.xyz[:, :2]
+    surface = BaseSurface.Make(table.cloud_W)
+    locations = SampleLocations(table.cloud_W, spacing_m=0.10, jitter=False, seed=0)
+    # Locations whose cell centres lie beyond the table's edge (a grid through the box centre).
+    beyond = (locations < xy.min(axis=0)) | (locations > xy.max(axis=0))
+    assert beyond.any()
+    kept = SampleDirect(obj, table, locations, spacing_m=0.10, seed=0, surface=surface)
+    assert len(kept.candidates.X_WO) > 0
+    assert CentroidOverArea(kept.candidates.X_WO, surface).all()
+    unchecked = SampleDirect(obj, table, locations, spacing_m=0.10, seed=0)
+    assert not CentroidOverArea(unchecked.candidates.X_WO, surface).all()
+
+
 def test_an_object_on_a_pile_is_preferred_as_on_the_area_of_its_base():
     from drake_place.scoring.placement_scorer import PilePreference
 

@@ -203,7 +203,8 @@ def SampleDirect(
     """Candidates of `obj` on `area` centred on the area's grid locations, with `hanging` also
     the hanging ones (drake_place.candidates.hanging_placements, when both clouds have normals),
     each at the location nearest its centroid; None if the object lands nowhere on it. `surface`
-    (sampling.BaseSurface of the area's cloud) saves recomputing it for every object."""
+    (sampling.BaseSurface of the area's cloud) saves recomputing it for every object; with it,
+    lowered candidates whose centroid is not over the area (`CentroidOverArea`) are dropped."""
     try:
         candidates = SamplePlacements(
             obj.solid_O,
@@ -237,11 +238,23 @@ def SampleDirect(
     # The rotated cloud's centroid is over the location: O's origin is the centroid.
     distance, location = cKDTree(locations_xy).query(candidates.X_WO[:, :2, 3])
     keep = distance < 0.5 * spacing_m
+    if surface is not None:
+        # And over the area itself: a location's cell centre can lie beyond the area's edge,
+        # where an object lowered there hangs by a hook or a rim off the edge with its centre
+        # of mass over nothing (a candy cane on a desk's edge).
+        keep &= CentroidOverArea(candidates.X_WO, surface)
     if hung is not None:  # Hanging ones lie where they fit, not on the grid: the nearest.
         keep[len(candidates) - len(hung.X_WO) :] = True
     if not keep.any():
         return None
     return DirectCandidateSet(candidates.select(np.flatnonzero(keep)), location[keep])
+
+
+def CentroidOverArea(X_WO: np.ndarray, surface) -> np.ndarray:
+    """(n,) whether each pose's object origin (its cloud's centroid) stands over the area: its
+    column or one of the 8 around it (a 5 mm map's holes are not edges) holds area points."""
+    height_map = surface.height_map
+    return np.isfinite(height_map.Lookup(np.asarray(X_WO)[:, :2, 3], height_map.top_3x3))
 
 
 def _Joined(a: CandidateSet, b: CandidateSet) -> CandidateSet:
