@@ -355,3 +355,6 @@ def test_an_object_on_a_pile_is_preferred_as_on_the_area_of_its_base():
     assert PilePreference(direct, 0, 2) == -0.1  # The book on what stands on the table.
     assert PilePreference(direct, 2, 1) == -0.3  # No candidate on the rod: its worst.
     assert PilePreference(direct, 3, 0) == 0.0
+    # Hung from the rod, the hanger carries no pile: a pile on it stands where it can.
+    direct["carries_pile"] = np.array([True, True, True, False, True])
+    assert PilePreference(direct, 0, 1) == -0.1

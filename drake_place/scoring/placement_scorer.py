@@ -465,12 +465,13 @@ def _best_configurations(direct: dict, i: int, count: int) -> list[int]:
 
 def PilePreference(direct: dict, i: int, r: int) -> float:
     """log psi_p of object i on a pile whose base is object r: that of i on the area of r's
-    best direct candidate (where r most likely goes), or i's worst over its areas when i has
-    no candidate there; 0 when i has no direct candidate at all."""
+    best direct candidate that can carry a pile (where a pile on r most likely stands), or i's
+    worst over its areas when i has no candidate there; 0 when i has no direct candidate."""
     rows_i = np.flatnonzero(direct["object"] == i)
     if not len(rows_i):
         return 0.0
-    rows_r = np.flatnonzero(direct["object"] == r)
+    carries = direct.get("carries_pile")
+    rows_r = np.flatnonzero((direct["object"] == r) & (True if carries is None else carries))
     if len(rows_r):
         total = direct["stability"][rows_r] + direct["preference"][rows_r]
         area = direct["area"][rows_r[int(np.argmax(total))]]
