@@ -341,7 +341,7 @@ def test_no_candidate_hangs_its_centroid_over_the_edge_of_the_area():
 
 
 def test_an_object_on_a_pile_is_preferred_as_on_the_area_of_its_base():
-    from drake_place.scoring.placement_scorer import PilePreference
+    from drake_place.scoring.placement_scorer import OnPileArea, PileAreas, PilePreference
 
     # Object 0 (a book) on areas 0 (a table, -0.1) and 1 (a closet rod, -5); object 1 (a
     # hanger) best on area 1; object 2 only on area 0; object 3 has no direct candidate.
@@ -355,6 +355,9 @@ def test_an_object_on_a_pile_is_preferred_as_on_the_area_of_its_base():
     assert PilePreference(direct, 0, 2) == -0.1  # The book on what stands on the table.
     assert PilePreference(direct, 2, 1) == -0.3  # No candidate on the rod: its worst.
     assert PilePreference(direct, 3, 0) == 0.0
-    # Hung from the rod, the hanger carries no pile: a pile on it stands where it can.
+    # Hung from the rod, the hanger carries no pile: a pile on it stands where it can, and
+    # only its placements there may carry one.
     direct["carries_pile"] = np.array([True, True, True, False, True])
     assert PilePreference(direct, 0, 1) == -0.1
+    assert PileAreas(direct) == {0: 0, 1: 0, 2: 0}
+    np.testing.assert_array_equal(OnPileArea(direct), [True, False, True, False, True])

@@ -228,6 +228,7 @@ def ScorePlacements(
     direct = _concatenate(
         direct_rows, ("object", "configuration", "area", "location"), ("carries_pile",)
     )
+    direct["carries_pile"] = direct["carries_pile"] & OnPileArea(direct)
     stacked = {}
     if config.stacking and len(objects) > 1:
         stacked, stack_seconds, stack_scored = _ScoreStacks(
@@ -463,18 +464,37 @@ def _best_configurations(direct: dict, i: int, count: int) -> list[int]:
     return sorted(best, key=lambda j: -best[j])[:count]
 
 
-def PilePreference(direct: dict, i: int, r: int) -> float:
-    """log psi_p of object i on a pile whose base is object r: that of i on the area of r's
-    best direct candidate that can carry a pile (where a pile on r most likely stands), or i's
-    worst over its areas when i has no candidate there; 0 when i has no direct candidate."""
+def PileAreas(direct: dict) -> dict[int, int]:
+    """The area each object's piles stand on: that of its best direct candidate that can carry
+    a pile (all of them when `carries_pile` is absent), per object that has one."""
+    carries = direct.get("carries_pile")
+    carries = np.ones(len(direct["object"]), dtype=bool) if carries is None else carries
+    total = direct["stability"] + direct["preference"]
+    out: dict[int, int] = {}
+    rows = np.flatnonzero(carries)
+    for r in np.unique(direct["object"][rows]):
+        of_r = rows[direct["object"][rows] == r]
+        out[int(r)] = int(direct["area"][of_r[int(np.argmax(total[of_r]))]])
+    return out
+
+
+def OnPileArea(direct: dict) -> np.ndarray:
+    """(n,) whether each direct candidate is on its object's pile area (`PileAreas`): a pile
+    is scored as standing there (`PilePreference`), so only those placements may carry one."""
+    areas = PileAreas(direct)
+    pile_area = np.array([areas.get(int(r), -1) for r in direct["object"]], dtype=np.int64)
+    return direct["area"] == pile_area
+
+
+def PilePreference(direct: dict, i: int, r: int, pile_areas: dict[int, int] | None = None) -> float:
+    """log psi_p of object i on a pile whose base is object r: that of i on r's pile area
+    (`pile_areas`, by default `PileAreas(direct)`; only r's placements there carry piles), or
+    i's worst over its areas when i has no candidate there; 0 when i has no direct candidate."""
     rows_i = np.flatnonzero(direct["object"] == i)
     if not len(rows_i):
         return 0.0
-    carries = direct.get("carries_pile")
-    rows_r = np.flatnonzero((direct["object"] == r) & (True if carries is None else carries))
-    if len(rows_r):
-        total = direct["stability"][rows_r] + direct["preference"][rows_r]
-        area = direct["area"][rows_r[int(np.argmax(total))]]
+    area = (PileAreas(direct) if pile_areas is None else pile_areas).get(r)
+    if area is not None:
         there = rows_i[direct["area"][rows_i] == area]
         if len(there):
             return float(direct["preference"][there[0]])
@@ -489,7 +509,8 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
     bases_of: list[list[tuple[int, int]]] = []
     for r in range(len(objects)):
         best = _best_configurations(direct, r, 24)
-        stackable = [t for t in best if footprints[r][t].supports_stacking]
+        carrying = set(direct["configuration"][(direct["object"] == r) & direct["carries_pile"]])
+        stackable = [t for t in best if footprints[r][t].supports_stacking and t in carrying]
         bases_of.append([(r, t) for t in stackable[: config.stack_base_configurations]])
     jobs = []
     for i in range(len(objects)):
@@ -514,6 +535,7 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
             jobs.append((i, tops, r, t))
     rows: list[dict] = []
     num_scored = 0
+    pile_areas = PileAreas(direct)
     for i, tops, r, t in tqdm(jobs, desc="scoring piles", disable=not progress, unit="pair"):
         obj, base = objects[i], objects[r]
         tops = [j for j in tops if area_of[r][t] > area_of[i][j]]
@@ -547,7 +569,7 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
         # way round every semantic penalty: books on hangers in a closet).
         start = time.perf_counter()
         s, _ = _potentials(model, F, None)
-        p = PilePreference(direct, i, r)
+        p = PilePreference(direct, i, r, pile_areas)
         seconds["score"] += time.perf_counter() - start
         num_scored += len(c)
         # Sampled in the pile frame C (W's axes, O_base at the origin, the base rotated by
