@@ -16,9 +16,9 @@ learning: nothing here knows about clouds, features or Drake systems.
   exactly when the footprints do).
 - A stacked candidate puts object i in configuration j on object r in configuration t, at
   location k on r's top (an index the scorer chose; the optimiser only reports it back). It needs
-  r placed in configuration t by a placement that can carry a pile: a direct candidate flagged
-  `carries_pile` (resting on its area across its footprint, not hung from a closet's rod or
-  balanced on a rail), or a stacked one.
+  r placed in configuration t by a placement that can carry a pile: a candidate flagged
+  `carries_pile` (resting on its area or base across its footprint, not hung from a closet's
+  rod, balanced on a rail or lying on a round bottle).
 - Every candidate carries two learnt log-potential differences, `stability` (log psi_s) and
   `preference` (log psi_p); its weight in the objective is their sum, so a placement scores well
   when it is stable AND preferred. Weights may be negative.
@@ -106,6 +106,7 @@ class StackedCandidate:
     location: int  # location index on the base's top
     stability: float
     preference: float = 0.0
+    carries_pile: bool = True  # see StackedCandidates.carries_pile
 
 
 def _int_column(values) -> np.ndarray:
@@ -218,6 +219,8 @@ class StackedCandidates(_CandidateColumns):
     location: np.ndarray  # (n,) k, location index on r's top
     stability: np.ndarray  # (n,) log psi_s difference
     preference: np.ndarray | None = None  # (n,) log psi_p difference; None means zeros
+    # (n,) whether the object, placed so, can carry a pile in turn (see DirectCandidates).
+    carries_pile: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -322,6 +325,7 @@ class PlacementProblem:
             location=[c.location for c in stacked],
             stability=[c.stability for c in stacked],
             preference=[c.preference for c in stacked],
+            carries_pile=[c.carries_pile for c in stacked],
         )
         return PlacementProblem(objects=tuple(objects), areas=tuple(areas), direct=d, stacked=s)
 

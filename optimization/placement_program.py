@@ -13,8 +13,8 @@ rows x variables per binding; one row is never one Python call):
 - "coverage" (Eq. 15): sum of object i's t and s (+ u_i) = 1, per object.
 - "chain_stacking" (Eq. 14): per base (r, t) that some s_c rests on,
   sum_{s_c on (r, t)} s_c - (t and s variables placing r in configuration t) <= 0:
-  at most one object on r, and only if r itself is placed in configuration t (by a direct
-  candidate that `carries_pile`, or on another pile).
+  at most one object on r, and only if r itself is placed in configuration t by a candidate
+  that `carries_pile`.
 - "one_per_location" (Eq. 16): sum of t at area r, location k <= 1 (where two objects compete).
 - "non_overlap" (Eq. 17): lattice cliques, or every pair with `non_overlap="pairs"`; with cliques,
   "non_overlap_pairs" rows are added lazily by `SeparateOverlaps` for thin overlaps no lattice
@@ -252,8 +252,7 @@ def _coverage_matrix(n_objects, d_obj, s_obj, allow_unplaced) -> sp.csc_matrix:
 
 def _chain_matrix(problem, direct, stacked, n_vars) -> sp.csc_matrix:
     """Rows per base (r, t) used by some s; +1 on the s resting on it, -1 on r's placements in
-    configuration t that can carry a pile (its t variables flagged `carries_pile`, and its own s
-    variables)."""
+    configuration t that can carry a pile (its t and s variables flagged `carries_pile`)."""
     max_config = int(problem.NumConfigurations().max())
     nt = len(direct)
     keys, s_row = np.unique(
@@ -267,7 +266,7 @@ def _chain_matrix(problem, direct, stacked, n_vars) -> sp.csc_matrix:
     )
     position = np.minimum(np.searchsorted(keys, placed_key), len(keys) - 1)
     hit = keys[position] == placed_key
-    hit[:nt] &= direct.carries_pile
+    hit &= np.concatenate([direct.carries_pile, stacked.carries_pile])
     rows = np.concatenate([s_row.reshape(-1), position[hit]])
     cols = np.concatenate([nt + np.arange(len(stacked)), np.flatnonzero(hit)])
     values = np.concatenate([np.ones(len(stacked)), -np.ones(int(hit.sum()))])

@@ -141,7 +141,7 @@ def PairViolations(problem: PlacementProblem, a: PlacedObject, b: PlacedObject) 
                     f"{top.object} needs {base.object} in configuration "
                     f"{top.base_configuration}, but it is in {base.configuration}"
                 )
-            elif base.base_kind == "area" and not _CarriesPile(problem, base.candidate):
+            elif not _CarriesPile(problem, base):
                 out.append(
                     f"{top.object} rests on {base.object}, whose placement on {base.base} "
                     "cannot carry a pile"
@@ -149,9 +149,10 @@ def PairViolations(problem: PlacementProblem, a: PlacedObject, b: PlacedObject) 
     return out
 
 
-def _CarriesPile(problem: PlacementProblem, row: int) -> bool:
-    d = problem.direct
-    return not 0 <= row < len(d) or bool(d.carries_pile[row])
+def _CarriesPile(problem: PlacementProblem, p: PlacedObject) -> bool:
+    """Whether p's candidate can carry a pile (an unknown candidate is reported elsewhere)."""
+    c = problem.direct if p.base_kind == "area" else problem.stacked
+    return not 0 <= p.candidate < len(c) or bool(c.carries_pile[p.candidate])
 
 
 def StackingOrderViolations(problem: PlacementProblem, p: PlacedObject) -> list[str]:

@@ -155,8 +155,9 @@ def SolveByMatching(
 
 
 def _pile_tables(problem: PlacementProblem, top_k: int | None):
-    """Best direct candidate per (object, configuration), and best allowed stacked candidate per
-    ((object, configuration), (base, base configuration))."""
+    """Best direct candidate per (object, configuration) that can carry a pile (any, for one
+    object), and best allowed stacked candidate per ((object, configuration), (base, base
+    configuration)), of all and of those that can carry a pile."""
     pruned = PruneCandidates(problem, top_k)
     direct: dict[tuple[int, int], int] = {}
     d = problem.direct
@@ -168,16 +169,19 @@ def _pile_tables(problem: PlacementProblem, top_k: int | None):
         node = (int(d.object_index[row]), int(d.configuration[row]))
         if node not in direct or d.weight[row] > d.weight[direct[node]]:
             direct[node] = int(row)
-    stack: dict[tuple[tuple[int, int], tuple[int, int]], int] = {}
     s = problem.stacked
+    stack: dict[tuple[tuple[int, int], tuple[int, int]], int] = {}
+    carrying: dict[tuple[tuple[int, int], tuple[int, int]], int] = {}
     for row in pruned.stacked_rows:
         edge = (
             (int(s.object_index[row]), int(s.configuration[row])),
             (int(s.base_object[row]), int(s.base_configuration[row])),
         )
-        if edge not in stack or s.weight[row] > s.weight[stack[edge]]:
-            stack[edge] = int(row)
-    return direct, stack
+        tables = (stack, carrying) if s.carries_pile[row] else (stack,)
+        for table in tables:
+            if edge not in table or s.weight[row] > s.weight[table[edge]]:
+                table[edge] = int(row)
+    return direct, stack, carrying
 
 
 def _forced_order(problem, nodes) -> list[int] | None:
@@ -194,19 +198,21 @@ def _forced_order(problem, nodes) -> list[int] | None:
     return order
 
 
-def _chain_dp(problem, order, direct, stack):
-    """Best pile with the objects in `order` (top first): returns (value, [(kind, row)])."""
+def _chain_dp(problem, order, direct, stack, carrying):
+    """Best pile with the objects in `order` (top first): returns (value, [(kind, row)]). Every
+    object but the top one carries the pile above it: its edge comes from `carrying`."""
     configs = {i: range(len(problem.objects[i].configurations)) for i in order}
     w = problem.stacked.weight
     # f[t] = (value, rows) of the pile of order[:p+1] with order[p] in configuration t.
     f = {j: (0.0, []) for j in configs[order[0]]}
-    for above, below in zip(order, order[1:], strict=False):
+    for p, (above, below) in enumerate(zip(order, order[1:], strict=False)):
+        edges = stack if p == 0 else carrying
         g = {}
         for t in configs[below]:
             options = [
-                (value + w[stack[(above, j), (below, t)]], rows + [stack[(above, j), (below, t)]])
+                (value + w[edges[(above, j), (below, t)]], rows + [edges[(above, j), (below, t)]])
                 for j, (value, rows) in f.items()
-                if ((above, j), (below, t)) in stack
+                if ((above, j), (below, t)) in edges
             ]
             if options:
                 g[t] = max(options, key=lambda o: o[0])
@@ -220,19 +226,23 @@ def _chain_dp(problem, order, direct, stack):
     return max(finals, key=lambda o: o[0]) if finals else None
 
 
-def _subset_dp(problem, n, direct, stack):
-    """Best pile over all objects by DP over (objects so far, bottom node)."""
+def _subset_dp(problem, n, direct, stack, carrying):
+    """Best pile over all objects by DP over (objects so far, bottom node); every object but
+    the top one carries the pile above it (its edge from `carrying`)."""
     w = problem.stacked.weight
     by_top: dict[tuple[int, int], list] = {}
-    for (top, base), row in stack.items():
-        by_top.setdefault(top, []).append((base, row))
+    by_top_carrying: dict[tuple[int, int], list] = {}
+    for table, out in ((stack, by_top), (carrying, by_top_carrying)):
+        for (top, base), row in table.items():
+            out.setdefault(top, []).append((base, row))
     nodes = {node for edge in stack for node in edge} | set(direct)
     # f[(mask, node)] = (value, rows): a pile of the objects in mask with `node` at the bottom.
     f = {(1 << node[0], node): (0.0, []) for node in nodes}
-    for _ in range(n - 1):
+    for step in range(n - 1):
         g: dict = {}
+        edges = by_top if step == 0 else by_top_carrying
         for (mask, node), (value, rows) in f.items():
-            for base, row in by_top.get(node, []):
+            for base, row in edges.get(node, []):
                 if mask & (1 << base[0]):
                     continue
                 key = (mask | (1 << base[0]), base)
@@ -254,11 +264,11 @@ def SolveSinglePile(problem: PlacementProblem, top_k: int | None = None) -> Plan
     PlacementInfeasibleError if no single pile holds them all."""
     start = time.perf_counter()
     n = len(problem.objects)
-    direct, stack = _pile_tables(problem, top_k)
+    direct, stack, carrying = _pile_tables(problem, top_k)
     nodes = {node for edge in stack for node in edge} | set(direct)
     order = _forced_order(problem, nodes) if len({i for i, _ in nodes}) == n else None
     if order is not None:
-        best = _chain_dp(problem, order, direct, stack)
+        best = _chain_dp(problem, order, direct, stack, carrying)
         solver = "single_pile(chain)"
     else:
         if n > MAX_PILE_OBJECTS_FOR_SUBSET_DP:
@@ -266,7 +276,7 @@ def SolveSinglePile(problem: PlacementProblem, top_k: int | None = None) -> Plan
                 f"the objects' stacking orders interleave and there are {n} > "
                 f"{MAX_PILE_OBJECTS_FOR_SUBSET_DP} objects: the subset DP would be too large"
             )
-        best = _subset_dp(problem, n, direct, stack)
+        best = _subset_dp(problem, n, direct, stack, carrying)
         solver = "single_pile(subset)"
     if best is None:
         raise PlacementInfeasibleError(

@@ -91,6 +91,7 @@ def tiny_problems(draw, max_objects=4, max_areas=2, spacing_m=0.1, stacking=True
                     draw(st.integers(0, len(base.configurations) - 1)),
                     draw(st.integers(0, 1)),
                     draw(WEIGHTS),
+                    carries_pile=draw(st.booleans()),
                 )
             )
     return PlacementProblem.FromRecords(objects, areas, direct, stacked)
@@ -175,13 +176,21 @@ def single_pile_problems(draw, ordered):
         objects.append(PlacementObject(f"o{i}", configs))
     area = PlacingArea("shelf")
     direct = [
-        DirectCandidate(o.name, j, "shelf", 0, draw(WEIGHTS))
+        DirectCandidate(o.name, j, "shelf", 0, draw(WEIGHTS), carries_pile=draw(st.booleans()))
         for o in objects
         for j in range(len(o.configurations))
         if draw(st.booleans())
     ]
     stacked = [
-        StackedCandidate(o.name, j, b.name, t, draw(st.integers(0, 1)), draw(WEIGHTS))
+        StackedCandidate(
+            o.name,
+            j,
+            b.name,
+            t,
+            draw(st.integers(0, 1)),
+            draw(WEIGHTS),
+            carries_pile=draw(st.floats(0, 1)) < 0.8,
+        )
         for o in objects
         for b in objects
         if b is not o

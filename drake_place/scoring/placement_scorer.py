@@ -237,7 +237,9 @@ def ScorePlacements(
         num_scored += stack_scored
         for key, value in stack_seconds.items():
             seconds[key] += value
-    stacked = stacked or _concatenate([], ("object", "configuration", "base", "base_config"))
+    stacked = stacked or _concatenate(
+        [], ("object", "configuration", "base", "base_config"), ("carries_pile",)
+    )
     problem = PlacementProblem(
         objects=tuple(PlacementObject(o.name, footprints[i]) for i, o in enumerate(objects)),
         areas=tuple(
@@ -260,6 +262,7 @@ def ScorePlacements(
             location=stacked["location"],
             stability=stacked["stability"],
             preference=stacked["preference"],
+            carries_pile=stacked["carries_pile"],
         ),
     )
     ranked = RankedPlacements(
@@ -548,6 +551,7 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
         hi = base_cloud.xyz[:, :2].max(axis=0) - 0.5 * config.stack_spacing_m
         inside = np.all((locations >= lo) & (locations <= hi), axis=1)
         locations = locations[inside] if inside.any() else base_cloud.xyz[:, :2].mean(0)[None]
+        surface = BaseSurface.Make(base_cloud)
         sampled = SampleDirect(
             obj,
             AreaCloud(base.name, base_cloud, is_area=False),
@@ -555,6 +559,7 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
             spacing_m=config.stack_spacing_m,
             seed=config.seed,
             configurations=tops,
+            surface=surface,
         )
         seconds["sample"] += time.perf_counter() - start
         if sampled is None:
@@ -577,9 +582,11 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
         X_BC = np.eye(4)
         X_BC[:3, :3] = CubeRotations()[t].T
         X_BO = X_BC[None] @ c.X_WO
+        probe = ProbePoints(obj.solid_O.xyz)
         for j in np.unique(c.configuration):
             in_j = np.flatnonzero(c.configuration == j)
             best = in_j[np.argmax(s[in_j])]
+            carries = CarriesPile(probe, c.X_WO[[best]], surface)
             rows.append(
                 {
                     "object": np.array([i]),
@@ -590,10 +597,12 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
                     "stability": s[[best]],
                     "preference": np.array([p]),
                     "X_WO": X_BO[[best]],
+                    "carries_pile": carries,
                 }
             )
+    keys = ("object", "configuration", "base", "base_config")
     return (
-        _concatenate(rows, ("object", "configuration", "base", "base_config")) if rows else {},
+        _concatenate(rows, keys, ("carries_pile",)) if rows else {},
         seconds,
         num_scored,
     )
