@@ -317,10 +317,9 @@ def test_a_partial_view_is_never_lowered_through_its_base():
 
 def test_no_candidate_hangs_its_centroid_over_the_edge_of_the_area():
     """A candy cane's hook can hold it on a desk's edge when it is lowered at a location whose
-    cell centre lies beyond the edge; given the area's surface, no kept candidate has its
-    centroid over nothing (and without the check some do: the test can fail)."""
-    from drake_place.candidates.sampling import BaseSurface
-    from drake_place.scoring.scene_candidates import CentroidOverArea, SampleDirect
+    cell centre lies beyond the edge; given the area's outline, no kept candidate has its
+    centroid outside it (and without the outline some do: the test can fail)."""
+    from drake_place.scoring.scene_candidates import AreaOutline, SampleDirect
 
     stick = _box_cloud((0.16, 0.01, 0.01), spacing=0.004)
     X_WM = np.eye(4)
@@ -328,16 +327,32 @@ def test_no_candidate_hangs_its_centroid_over_the_edge_of_the_area():
     obj = ObjectCloud.FromWorldCloud("stick", stick.transformed(X_WM), X_WM)
     table = AreaCloud("table", _table_cloud(size=(0.54, 0.34), z=0.4, spacing=0.005))
     xy = table.cloud_W.xyz[:, :2]
-    surface = BaseSurface.Make(table.cloud_W)
+    outline = AreaOutline.Of(table.cloud_W)
     locations = SampleLocations(table.cloud_W, spacing_m=0.10, jitter=False, seed=0)
     # Locations whose cell centres lie beyond the table's edge (a grid through the box centre).
     beyond = (locations < xy.min(axis=0)) | (locations > xy.max(axis=0))
     assert beyond.any()
-    kept = SampleDirect(obj, table, locations, spacing_m=0.10, seed=0, surface=surface)
+    kept = SampleDirect(obj, table, locations, spacing_m=0.10, seed=0, outline=outline)
     assert len(kept.candidates.X_WO) > 0
-    assert CentroidOverArea(kept.candidates.X_WO, surface).all()
+    assert outline.Contains(kept.candidates.X_WO[:, :2, 3]).all()
     unchecked = SampleDirect(obj, table, locations, spacing_m=0.10, seed=0)
-    assert not CentroidOverArea(unchecked.candidates.X_WO, surface).all()
+    assert not outline.Contains(unchecked.candidates.X_WO[:, :2, 3]).all()
+
+
+def test_an_area_outline_spans_the_gaps_between_rails():
+    """Two rails 6 cm apart (a stemware holder's): a glass resting across both has its centroid
+    over the gap, which is inside the outline; a point beyond the rails' ends is not."""
+    from drake_place.scoring.scene_candidates import AreaOutline
+
+    x = np.arange(0.0, 0.3, 0.005)
+    rails = np.vstack(
+        [np.column_stack([x, np.full_like(x, y), np.zeros_like(x)]) for y in (0.0, 0.06)]
+    )
+    outline = AreaOutline.Of(Cloud(rails))
+    inside = outline.Contains(np.array([[0.15, 0.03], [0.01, 0.001], [0.31, 0.03], [0.15, 0.07]]))
+    np.testing.assert_array_equal(inside, [True, True, False, False])
+    line = AreaOutline.Of(Cloud(rails[: len(x)]))  # One rail: collinear, its bounding box.
+    np.testing.assert_array_equal(line.Contains(np.array([[0.1, 0.0], [0.1, 0.02]])), [True, False])
 
 
 def test_an_object_on_a_pile_is_preferred_as_on_the_area_of_its_base():

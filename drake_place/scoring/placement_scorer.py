@@ -46,6 +46,7 @@ from drake_place.scoring.config_parameter import ConfigInContext
 from drake_place.scoring.scene_candidates import (
     AreaCloud,
     AreaLocations,
+    AreaOutline,
     ConfigurationFootprints,
     DirectCandidateSet,
     ObjectCloud,
@@ -338,6 +339,7 @@ def _ScoreDirect(
     semantic = _SemanticCache(model, semantic_cache)
     # Computed once per area and per object, shared by all their pairs.
     surfaces = [BaseSurface.Make(a.cloud_W) for a in areas]
+    outlines = [AreaOutline.Of(a.cloud_W) for a in areas]
     settle = [SettleSurface(a.settle_W) if a.settle_W is not None else None for a in areas]
     area_caches: list[dict] = [{} for _ in areas]
     rows: list[dict] = []
@@ -359,6 +361,7 @@ def _ScoreDirect(
             configurations=distinct[k],
             hanging=config.hanging,
             surface=surfaces[r],
+            outline=outlines[r],
         )
         seconds["sample"] += time.perf_counter() - start
         if sampled is None:
@@ -560,6 +563,7 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
             seed=config.seed,
             configurations=tops,
             surface=surface,
+            outline=AreaOutline.Of(base_cloud),
         )
         seconds["sample"] += time.perf_counter() - start
         if sampled is None:

@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from drake_place.candidates.hanging_placements import SampleHangingPlacements
 from drake_place.candidates.sampling import (
@@ -199,12 +199,14 @@ def SampleDirect(
     configurations=None,
     hanging: bool = False,
     surface=None,
+    outline: AreaOutline | None = None,
 ) -> DirectCandidateSet | None:
     """Candidates of `obj` on `area` centred on the area's grid locations, with `hanging` also
     the hanging ones (drake_place.candidates.hanging_placements, when both clouds have normals),
     each at the location nearest its centroid; None if the object lands nowhere on it. `surface`
-    (sampling.BaseSurface of the area's cloud) saves recomputing it for every object; with it,
-    lowered candidates whose centroid is not over the area (`CentroidOverArea`) are dropped."""
+    (sampling.BaseSurface of the area's cloud) saves recomputing it for every object. With the
+    area's `outline` (AreaOutline), lowered candidates whose centroid is outside it are
+    dropped."""
     try:
         candidates = SamplePlacements(
             obj.solid_O,
@@ -238,11 +240,11 @@ def SampleDirect(
     # The rotated cloud's centroid is over the location: O's origin is the centroid.
     distance, location = cKDTree(locations_xy).query(candidates.X_WO[:, :2, 3])
     keep = distance < 0.5 * spacing_m
-    if surface is not None:
-        # And over the area itself: a location's cell centre can lie beyond the area's edge,
-        # where an object lowered there hangs by a hook or a rim off the edge with its centre
-        # of mass over nothing (a candy cane on a desk's edge).
-        keep &= CentroidOverArea(candidates.X_WO, surface)
+    if outline is not None:
+        # And within the area's outline: a location's cell centre can lie beyond the area's
+        # edge, where an object lowered there hangs by a hook or a rim off the edge with its
+        # centre of mass over nothing (a candy cane on a desk's edge).
+        keep &= outline.Contains(candidates.X_WO[:, :2, 3])
     if hung is not None:  # Hanging ones lie where they fit, not on the grid: the nearest.
         keep[len(candidates) - len(hung.X_WO) :] = True
     if not keep.any():
@@ -250,11 +252,30 @@ def SampleDirect(
     return DirectCandidateSet(candidates.select(np.flatnonzero(keep)), location[keep])
 
 
-def CentroidOverArea(X_WO: np.ndarray, surface) -> np.ndarray:
-    """(n,) whether each pose's object origin (its cloud's centroid) stands over the area: its
-    column or one of the 8 around it (a 5 mm map's holes are not edges) holds area points."""
-    height_map = surface.height_map
-    return np.isfinite(height_map.Lookup(np.asarray(X_WO)[:, :2, 3], height_map.top_3x3))
+@dataclass(frozen=True)
+class AreaOutline:
+    """An area's outline seen from above: the convex hull of its cloud's XY points (W, m), gaps
+    between a rack's rails or a holder's slots included."""
+
+    equations: np.ndarray  # (m, 3): a x + b y + c <= 0 inside, (a, b) unit.
+
+    @staticmethod
+    def Of(cloud_W: Cloud, resolution_m: float = 0.01) -> AreaOutline:
+        """The outline of `cloud_W` (its XY points rounded to `resolution_m` first, which
+        moves the hull by at most that much and keeps it cheap for a floor's 500k points)."""
+        xy = np.unique(np.round(cloud_W.xyz[:, :2] / resolution_m), axis=0) * resolution_m
+        try:
+            return AreaOutline(ConvexHull(xy).equations)
+        except QhullError:  # Collinear or too few points: their bounding box.
+            lo, hi = xy.min(axis=0), xy.max(axis=0)
+            return AreaOutline(
+                np.array([[-1, 0, lo[0]], [1, 0, -hi[0]], [0, -1, lo[1]], [0, 1, -hi[1]]], float)
+            )
+
+    def Contains(self, xy: np.ndarray, tolerance_m: float = 1e-9) -> np.ndarray:
+        """(n,) whether each XY point (n, 2) lies within the outline."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        return np.all(xy @ self.equations[:, :2].T + self.equations[:, 2] <= tolerance_m, axis=1)
 
 
 def _Joined(a: CandidateSet, b: CandidateSet) -> CandidateSet:
