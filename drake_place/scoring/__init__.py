@@ -5,6 +5,7 @@ from drake_place import LazyExports
 # Public name -> (module, attribute), imported on first use.
 _EXPORTS = {
     "AreaCloud": ("drake_place.scoring.scene_candidates", "AreaCloud"),
+    "AreaOutline": ("drake_place.scoring.scene_candidates", "AreaOutline"),
     "LoadPlacementModelForUser": ("drake_place.scoring.model_loading", "LoadPlacementModelForUser"),
     "ObjectCloud": ("drake_place.scoring.scene_candidates", "ObjectCloud"),
     "ObjectFromModelCloud": ("drake_place.scoring.scene_candidates", "ObjectFromModelCloud"),
