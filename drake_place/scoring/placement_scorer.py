@@ -229,11 +229,12 @@ def ScorePlacements(
     direct = _concatenate(
         direct_rows, ("object", "configuration", "area", "location"), ("carries_pile",)
     )
-    direct["carries_pile"] = direct["carries_pile"] & OnPileArea(direct)
+    pile_areas = PileAreas(direct)
+    direct["carries_pile"] = direct["carries_pile"] & OnPileArea(direct, pile_areas)
     stacked = {}
     if config.stacking and len(objects) > 1:
         stacked, stack_seconds, stack_scored = _ScoreStacks(
-            objects, footprints, direct, model, semantic, kind, config, progress
+            objects, footprints, direct, pile_areas, model, semantic, kind, config, progress
         )
         num_scored += stack_scored
         for key, value in stack_seconds.items():
@@ -484,10 +485,11 @@ def PileAreas(direct: dict) -> dict[int, int]:
     return out
 
 
-def OnPileArea(direct: dict) -> np.ndarray:
-    """(n,) whether each direct candidate is on its object's pile area (`PileAreas`): a pile
-    is scored as standing there (`PilePreference`), so only those placements may carry one."""
-    areas = PileAreas(direct)
+def OnPileArea(direct: dict, pile_areas: dict[int, int] | None = None) -> np.ndarray:
+    """(n,) whether each direct candidate is on its object's pile area (`pile_areas`, by
+    default `PileAreas(direct)`): a pile is scored as standing there (`PilePreference`), so
+    only those placements may carry one."""
+    areas = PileAreas(direct) if pile_areas is None else pile_areas
     pile_area = np.array([areas.get(int(r), -1) for r in direct["object"]], dtype=np.int64)
     return direct["area"] == pile_area
 
@@ -507,9 +509,10 @@ def PilePreference(direct: dict, i: int, r: int, pile_areas: dict[int, int] | No
     return float(direct["preference"][rows_i].min())
 
 
-def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, progress):
+def _ScoreStacks(objects, footprints, direct, pile_areas, model, semantic, kind, config, progress):
     """Stacked candidates: each object on the closest larger objects' stackable configurations,
-    one candidate (the best location) per (object, configuration, base, base configuration)."""
+    one candidate (the best location) per (object, configuration, base, base configuration);
+    `pile_areas` is `PileAreas(direct)`."""
     seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
     area_of = [[c.projected_area_m2 for c in f] for f in footprints]
     bases_of: list[list[tuple[int, int]]] = []
@@ -541,7 +544,7 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
             jobs.append((i, tops, r, t))
     rows: list[dict] = []
     num_scored = 0
-    pile_areas = PileAreas(direct)
+    probes = {}
     for i, tops, r, t in tqdm(jobs, desc="scoring piles", disable=not progress, unit="pair"):
         obj, base = objects[i], objects[r]
         tops = [j for j in tops if area_of[r][t] > area_of[i][j]]
@@ -573,9 +576,9 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
         F = ComputeStabilityFeatures(obj.solid_O, base_cloud, c.X_WO, kind=kind)
         seconds["features"] += time.perf_counter() - start
         # The semantic model was learnt on areas as bases only (the paper's semantic dataset):
-        # an object on a pile is preferred as on the area the pile stands on, taken to be the
-        # base's best area (PilePreference; a pile free of preference would make any pile a
-        # way round every semantic penalty: books on hangers in a closet).
+        # an object on a pile is preferred as on the area the pile stands on, its base's pile
+        # area (PilePreference; a pile free of preference would make any pile a way round
+        # every semantic penalty: books on hangers in a closet).
         start = time.perf_counter()
         s, _ = _potentials(model, F, None)
         p = PilePreference(direct, i, r, pile_areas)
@@ -586,7 +589,9 @@ def _ScoreStacks(objects, footprints, direct, model, semantic, kind, config, pro
         X_BC = np.eye(4)
         X_BC[:3, :3] = CubeRotations()[t].T
         X_BO = X_BC[None] @ c.X_WO
-        probe = ProbePoints(obj.solid_O.xyz)
+        if i not in probes:
+            probes[i] = ProbePoints(obj.solid_O.xyz)
+        probe = probes[i]
         for j in np.unique(c.configuration):
             in_j = np.flatnonzero(c.configuration == j)
             best = in_j[np.argmax(s[in_j])]
