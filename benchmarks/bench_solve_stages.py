@@ -9,6 +9,10 @@ spike dish rack; a location per 10 cm, all 24 configurations, one core.
 - `solve_stage_features` (candidates/s): stability features with the object's rotations and
   the area's buckets shared by all pairs (as `ScorePlacements` does); baseline: a fresh
   computer per pair.
+- `solve_stage_scoring` (candidates/s): `ScorePlacements` of the four objects on a 2.4 m x 2.4 m
+  floor (5 mm, 1 mm noise): sampled candidates per second with the coarse-to-fine location
+  search (`scoring.location_search`); baseline: every candidate scored (its `factor` 1). Records
+  how many were scored and the largest loss of a pair's best stability (`best_gap`, 0: none).
 - `solve_stage_semantic` (pairs/s): the pairs' 801 semantic features, each cloud's computed once;
   baseline: both clouds' features recomputed for every pair.
 - `solve_stage_verification` (tests/s): the verifier's simulated stability test of the plate's
@@ -141,6 +145,53 @@ def bench_solve_stage_features() -> list[dict]:
     ]
 
 
+def _floor_scene():
+    """The four objects and a 2.4 m x 2.4 m floor as a Kinect sees it (5 mm, 1 mm noise)."""
+    from drake_place.scoring.scene_candidates import AreaCloud
+
+    objects, _ = _clouds()
+    rng = np.random.default_rng(0)
+    x, y = np.meshgrid(np.arange(-1.2, 1.2, 0.005), np.arange(-1.2, 1.2, 0.005))
+    floor = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    return objects, [AreaCloud("floor", Cloud(floor + rng.normal(0, 0.001, floor.shape)))]
+
+
+def bench_solve_stage_scoring() -> list[dict]:
+    """Candidates of one object on a 2.4 m floor scored per second by `ScorePlacements` (the
+    stability features of those the coarse-to-fine location search picks); baseline: every
+    candidate scored (`LocationSearch(factor=1)`, the paper's exhaustive search). Also whether
+    each pair's best stability is the same."""
+    from drake_place.learning import DefaultModelPath, LoadPlacementModel
+    from drake_place.scoring.location_search import LocationSearch
+    from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig
+
+    if not DefaultModelPath().is_file():
+        return [_row("solve_stage_scoring", None, "candidates/s", note="no model")]
+    model = LoadPlacementModel(DefaultModelPath())
+    objects, areas = _floor_scene()
+    runs = {}
+    for name, search in (("search", LocationSearch()), ("all", LocationSearch(factor=1))):
+        config = ScorerConfig(stacking=False, location_search=search)
+        runs[name] = _timed(lambda c=config: ScorePlacements(objects, areas, model, c))
+    candidates = runs["all"][0].num_scored
+
+    def best(result):
+        direct = result.ranked.problem.direct
+        return [float(direct.stability[direct.object_index == i].max()) for i in range(4)]
+
+    return [
+        _row(
+            "solve_stage_scoring",
+            candidates / runs["search"][1],
+            "candidates/s",
+            candidates / runs["all"][1],
+            candidates=candidates,
+            scored=runs["search"][0].num_scored,
+            best_gap=float(np.max(np.subtract(best(runs["all"][0]), best(runs["search"][0])))),
+        )
+    ]
+
+
 def bench_solve_stage_semantic() -> list[dict]:
     from drake_place.learning import DefaultModelPath, LoadPlacementModel
     from drake_place.scoring.placement_scorer import _AreaKey, _SemanticCache
@@ -211,6 +262,7 @@ def bench_solve_stage_program() -> list[dict]:
 BENCHMARKS = [
     bench_solve_stage_sampling,
     bench_solve_stage_features,
+    bench_solve_stage_scoring,
     bench_solve_stage_semantic,
     bench_solve_stage_verification,
     bench_solve_stage_program,

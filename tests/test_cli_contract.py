@@ -621,6 +621,9 @@ def test_solve_shows_progress_on_stderr(tmp_path):
     data = json.loads((tmp_path / "plan.json").read_text())
     assert [p["object"] for p in data["plan"]] == ["cup_1"]
     assert data["seed"] == 0 and data["not_perceived"] == []
+    # Scoring's steps and size.
+    assert data["candidates_scored"] > 0
+    assert set(data["scoring_seconds"]) == {"sample", "features", "score", "semantic"}
     # The model it used, by file and digest (the shipped default here).
     from drake_place.learning import DefaultModelPath
 

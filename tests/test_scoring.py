@@ -356,7 +356,7 @@ def test_an_area_outline_spans_the_gaps_between_rails():
 
 
 def test_an_object_on_a_pile_is_preferred_as_on_the_area_of_its_base():
-    from drake_place.scoring.placement_scorer import OnPileArea, PileAreas, PilePreference
+    from drake_place.scoring.pile_scoring import OnPileArea, PileAreas, PilePreference
 
     # Object 0 (a book) on areas 0 (a table, -0.1) and 1 (a closet rod, -5); object 1 (a
     # hanger) best on area 1; object 2 only on area 0; object 3 has no direct candidate.

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_place.candidates.sampling import BaseSurface
+from drake_place.candidates.sampling import BaseSurface, TransformPoints
 
 # An object's point counts as resting on the area when it is within this (m) of the area's top
 # beneath it (3 x 3 columns of the height map, so that the holes of a perceived cloud do not
@@ -55,7 +55,7 @@ def PileSupport(points_O: np.ndarray, X_WO: np.ndarray, surface: BaseSurface) ->
     X_WO = np.asarray(X_WO, dtype=np.float64).reshape(-1, 4, 4)
     if not len(X_WO):
         return np.zeros(0)
-    p_W = np.einsum("nij,pj->npi", X_WO[:, :3, :3], points_O) + X_WO[:, None, :3, 3]
+    p_W = TransformPoints(X_WO, np.asarray(points_O, dtype=np.float64))
     height_map = surface.height_map
     top = height_map.Lookup(p_W[..., :2], height_map.top_3x3)
     with np.errstate(invalid="ignore"):

@@ -113,6 +113,17 @@ def MakeTransform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return X
 
 
+def TransformPoints(X_WO: np.ndarray, p_O: np.ndarray) -> np.ndarray:
+    """p_W (n, m, 3): the points p_O (m, 3) at each of the poses X_WO (n, 4, 4), as one matrix
+    product (a batched einsum is several times slower for many points); a transposed view."""
+    n, m = len(X_WO), len(p_O)
+    # M[j, (k, i)] = R_k[i, j], so (p_O M)[q, (k, i)] = (R_k p_q)[i].
+    M = np.ascontiguousarray(X_WO[:, :3, :3].transpose(2, 0, 1)).reshape(3, 3 * n)
+    p_W = (p_O @ M).reshape(m, n, 3)
+    p_W += X_WO[None, :, :3, 3]
+    return p_W.transpose(1, 0, 2)
+
+
 def InvertTransform(X_AB: np.ndarray) -> np.ndarray:
     """Returns X_BA for a rigid 4x4 transform X_AB (or a stack (..., 4, 4) of them)."""
     X_AB = np.asarray(X_AB, dtype=np.float64)
@@ -527,7 +538,7 @@ def SettlePoses(
     height_map = surface.height_map
     for first in range(0, len(X), step):
         part = X[first : first + step]
-        p_W = np.einsum("nij,mj->nmi", part[:, :3, :3], p_O) + part[:, None, :3, 3]
+        p_W = TransformPoints(part, p_O)
         top = height_map.Lookup(p_W[..., :2], height_map.top)
         with np.errstate(invalid="ignore"):
             dz = np.max(top - p_W[..., 2], axis=1)

@@ -92,6 +92,9 @@ def run(args: argparse.Namespace) -> int:
         # The preference table's grades of the plan (library objects only; no simulation).
         "semantics": PlanGrades(scenario, result.plan),
         "seconds": result.seconds,
+        # Scoring's steps (CPU-side seconds summed over the workers' tasks) and its size.
+        "scoring_seconds": result.scoring_seconds,
+        "candidates_scored": result.candidates_scored,
         "seed": seed,
         "not_perceived": list(result.missing),
         "workers": config.workers,

@@ -172,15 +172,23 @@ def ColourHistogram(cloud: Cloud) -> np.ndarray:
     return np.concatenate([hue_saturation / n, np.bincount(i, minlength=10) / n])
 
 
-def SurfaceVariation(xyz: np.ndarray, neighbours: int = 20) -> np.ndarray:
-    """PCL's curvature l3 / (l1 + l2 + l3) of each point's neighbourhood covariance (N,)."""
+def SurfaceVariation(xyz: np.ndarray, neighbours: int = 20, chunk_points: int = 65_536):
+    """PCL's curvature l3 / (l1 + l2 + l3) of each point's neighbourhood covariance (N,),
+    `chunk_points` at a time (the memory of a floor's million neighbourhoods)."""
     k = min(neighbours, len(xyz))
-    _, index = cKDTree(xyz).query(xyz, k=k)
-    index = index.reshape(len(xyz), k)
-    local = xyz[index] - xyz[index].mean(axis=1, keepdims=True)
-    eig = np.linalg.eigvalsh(np.einsum("nki,nkj->nij", local, local) / k)
-    total = eig.sum(axis=1)
-    return np.where(total > 0, np.maximum(eig[:, 0], 0) / np.where(total > 0, total, 1), 0.0)
+    tree = cKDTree(xyz)
+    out = np.empty(len(xyz))
+    for first in range(0, len(xyz), chunk_points):
+        part = xyz[first : first + chunk_points]
+        _, index = tree.query(part, k=k, workers=-1)
+        near = xyz[index.reshape(len(part), k)]
+        local = near - near.mean(axis=1, keepdims=True)
+        eig = np.linalg.eigvalsh(np.matmul(local.transpose(0, 2, 1), local) / k)
+        total = eig.sum(axis=1)
+        out[first : first + chunk_points] = np.where(
+            total > 0, np.maximum(eig[:, 0], 0) / np.where(total > 0, total, 1), 0.0
+        )
+    return out
 
 
 def CurvatureHistogram(xyz: np.ndarray, neighbours: int = 20) -> np.ndarray:

@@ -463,12 +463,22 @@ def CandidateFeatures(
             if math.sqrt(hd[best]) > 1e-12:
                 reference = math.atan2(hy[best], hx[best])
             ring_factor = n_r * n_r / (radius * radius)
+            # A point no higher than every cell of its ring so far cannot raise a cell: its
+            # sector (an atan2) is not needed.
+            ring_low = np.full(n_r, -np.inf)
             for t in range(n_h):
                 ring = int(min(math.sqrt(hd[t] * ring_factor), n_r - 1))
+                if hz[t] <= ring_low[ring]:
+                    continue
                 azimuth = math.atan2(hy[t], hx[t]) - reference
                 sector = int(math.floor(azimuth * theta_factor + 0.5)) % n_theta
                 cell = ring * n_theta + sector
-                top[cell] = max(top[cell], hz[t])
+                if hz[t] > top[cell]:
+                    top[cell] = hz[t]
+                    low = top[ring * n_theta]
+                    for k in range(1, n_theta):
+                        low = min(low, top[ring * n_theta + k])
+                    ring_low[ring] = low
         for k in range(n_r * n_theta):
             row[column + k] = (top[k] - axis[2]) / height if top[k] > -np.inf else 0.0
         # Histograms.

@@ -58,6 +58,7 @@ from drake_place.perception.segmentation import (
     SegmentGeometric,
 )
 from station.builder import MakeStation
+from station.diagram_lifetime import ReleaseDiagram
 from station.robots import KinectCameraConfig
 from station.scenario import ObjectInstance, Scenario, ScenarioError
 from station.sensors import LookAtPose, ScanViewPoses, WorldCameraConfig
@@ -159,7 +160,12 @@ def _perceive_station(
     builder.ExportOutput(perception.GetOutputPort("segments"), "segments")
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    return diagram.GetOutputPort("segments").Eval(context)
+    segments = diagram.GetOutputPort("segments").Eval(context)
+    # Built for this one evaluation: freed with the station inside it (a pydrake cycle keeps
+    # diagrams with Python systems otherwise; station.diagram_lifetime).
+    del context
+    ReleaseDiagram(diagram)
+    return segments
 
 
 def _ScanObjects(
@@ -192,6 +198,8 @@ def _ScanObjects(
         scanned = _perceive_station(scan, views, scan.object_names, (), config)
         segments += scanned.segments
         missing += scanned.missing
+        # Freed before the next batch's station is built, not after.
+        del scan, views, scanned
     return PerceivedScene(tuple(segments), tuple(missing))
 
 
@@ -336,6 +344,8 @@ def PerceiveScenario(
     areas = PerceivedScene(missing=scene.area_names)
     if area_views:
         areas = _perceive_station(scene, area_views, (), scene.area_names, config)
+    # The scene's station, its cameras and their renderer are not needed for the scans.
+    del scene, area_views
     seconds["perceive_areas"] = time.perf_counter() - start
     bar.update()
 

@@ -129,20 +129,28 @@ def EstimateNormals(
     return Cloud(cloud.xyz, cloud.rgb, _unit(normals), cloud.labels)
 
 
-def ProjectOntoLocalPlanes(xyz: np.ndarray, neighbours: int = 16) -> np.ndarray:
+def ProjectOntoLocalPlanes(
+    xyz: np.ndarray, neighbours: int = 16, chunk_points: int = 65_536
+) -> np.ndarray:
     """The points (n, 3) moved onto the plane fitted (least squares) to each one's `neighbours`
     nearest points: the depth noise across a surface is removed, its shape kept where it is
     smooth at that scale (the moving-least-squares surface of order 1). A thin vertical part
-    (a rack's spike, a wire) keeps its height: its points move sideways."""
+    (a rack's spike, a wire) keeps its height: its points move sideways. Computed
+    `chunk_points` at a time, so that a floor's million points need little memory."""
     xyz = np.asarray(xyz, dtype=np.float64)
     k = min(neighbours, len(xyz))
     if k < 3:
         return xyz.copy()
-    _, index = cKDTree(xyz).query(xyz, k=k)
-    near = xyz[index]  # (n, k, 3)
-    mean = near.mean(axis=1)
-    centred = near - mean[:, None, :]
-    covariance = np.einsum("nki,nkj->nij", centred, centred) / k
-    normal = np.linalg.eigh(covariance)[1][:, :, 0]  # Smallest eigenvalue's eigenvector.
-    offset = np.einsum("ni,ni->n", xyz - mean, normal)
-    return xyz - offset[:, None] * normal
+    tree = cKDTree(xyz)
+    out = np.empty_like(xyz)
+    for first in range(0, len(xyz), chunk_points):
+        part = xyz[first : first + chunk_points]
+        _, index = tree.query(part, k=k, workers=-1)
+        near = xyz[index]  # (m, k, 3)
+        mean = near.mean(axis=1)
+        centred = near - mean[:, None, :]
+        covariance = np.matmul(centred.transpose(0, 2, 1), centred) / k
+        normal = np.linalg.eigh(covariance)[1][:, :, 0]  # Smallest eigenvalue's eigenvector.
+        offset = np.einsum("ni,ni->n", part - mean, normal)
+        out[first : first + chunk_points] = part - offset[:, None] * normal
+    return out

@@ -101,6 +101,10 @@ class ScenarioPlan:
     seconds: dict[str, float] = field(default_factory=dict)
     missing: tuple[str, ...] = ()
     objects: tuple = ()  # scoring.scene_candidates.ObjectCloud of every perceived object.
+    # The scoring's own steps (sample, features, score, semantic: seconds summed over the
+    # workers' tasks) and how many candidates had their features computed.
+    scoring_seconds: dict[str, float] = field(default_factory=dict)
+    candidates_scored: int = 0
 
 
 def PlanScenario(
@@ -161,4 +165,12 @@ def PlanScenario(
         allow_unplaced=config.allow_unplaced,
     )
     seconds["program"] = time.perf_counter() - start
-    return ScenarioPlan(plan, scored.ranked, seconds, missing, tuple(objects))
+    return ScenarioPlan(
+        plan,
+        scored.ranked,
+        seconds,
+        missing,
+        tuple(objects),
+        scoring_seconds=dict(scored.seconds),
+        candidates_scored=int(scored.num_scored),
+    )

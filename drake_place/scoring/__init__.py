@@ -11,7 +11,7 @@ _EXPORTS = {
     "ObjectFromModelCloud": ("drake_place.scoring.scene_candidates", "ObjectFromModelCloud"),
     "PlacementScorer": ("drake_place.scoring.placement_scorer", "PlacementScorer"),
     "PlacementVerifier": ("drake_place.scoring.placement_verification", "PlacementVerifier"),
-    "SEMANTIC_CLIP": ("drake_place.scoring.placement_scorer", "SEMANTIC_CLIP"),
+    "SEMANTIC_CLIP": ("drake_place.scoring.potentials", "SEMANTIC_CLIP"),
     "ScorePlacements": ("drake_place.scoring.placement_scorer", "ScorePlacements"),
     "ScorerConfig": ("drake_place.scoring.placement_scorer", "ScorerConfig"),
     "ScoringReport": ("drake_place.scoring.placement_scorer", "ScoringReport"),

@@ -25,24 +25,28 @@ from drake_place.candidates.pile_support import CarriesPile, ProbePoints
 from drake_place.candidates.sampling import (
     BaseSurface,
     CheckedConfigurations,
-    CubeRotations,
     DistinctConfigurations,
     SettlePoses,
     SettleSurface,
 )
 from drake_place.cloud import Cloud
 from drake_place.features.stability_features import (
-    ComputeStabilityFeatures,
     StabilityFeatureComputer,
     StabilityParams,
 )
-from drake_place.learning.placement_model import SoftSaturate
 from drake_place.perception.known_models import KnownClouds
 from drake_place.perception.perception_system import PerceivedScene
 from drake_place.perception.preprocessing import VoxelDownsample
 from drake_place.perception.segmentation import AREA, OBJECT
 from drake_place.pipeline.task_runner import TaskRunner
 from drake_place.scoring.config_parameter import ConfigInContext
+from drake_place.scoring.location_search import CoarseToFine, GridIndices, LocationSearch
+from drake_place.scoring.pile_scoring import OnPileArea, PileAreas, ScoreStacks
+from drake_place.scoring.potentials import (
+    ConcatenateRows,
+    SemanticPotential,
+    StabilityPotential,
+)
 from drake_place.scoring.scene_candidates import (
     AreaCloud,
     AreaLocations,
@@ -51,7 +55,6 @@ from drake_place.scoring.scene_candidates import (
     DirectCandidateSet,
     ObjectCloud,
     SampleDirect,
-    StackBaseCloud,
 )
 from optimization.placement_problem import (
     DirectCandidates,
@@ -69,10 +72,6 @@ _LOG = logging.getLogger(__name__)
 SETTLE_MAX_SHIFT_M = 0.02
 # Per (object, area) pair, the best this many kept candidates (by stability) are settled.
 SETTLED_PER_PAIR = 200
-
-# |log psi_p| is softly saturated at this value (SVM margins; +-1 is the margin itself): see
-# placement_model.SoftSaturate.
-SEMANTIC_CLIP = 2.0
 
 
 @dataclass
@@ -113,6 +112,10 @@ class ScorerConfig:
     # Off (0) by default: the duplicates differ by sensor noise, and the best of them can be
     # the one dropped.
     symmetry_tolerance_m: float = 0.0
+    # Which candidates of a pair are scored (location_search.LocationSearch): by default all
+    # of them, as the paper does; with factor > 1, a coarse sub-grid of large areas' locations,
+    # the best configurations everywhere, and a climb from the best.
+    location_search: LocationSearch = field(default_factory=LocationSearch)
 
     def __post_init__(self) -> None:
         if not self.location_spacing_m > 0 or not self.stack_spacing_m > 0:
@@ -132,16 +135,20 @@ class ScoringResult:
     registrations: dict = field(default_factory=dict)
 
 
-def _potentials(model, stability_features: np.ndarray, semantic_features: np.ndarray):
-    """(log psi_s (n,), log psi_p) of candidates of one pair: `stability_features` (n, D), the
-    pair's `semantic_features` (801,)."""
-    s = np.asarray(model.StabilityLogPotential(stability_features), dtype=np.float64)
-    if semantic_features is None:
-        return s, 0.0
-    p = float(np.asarray(model.SemanticLogPotential(semantic_features[None]))[0])
-    # An SVM margin beyond a few units is extrapolation, not confidence (the polynomial kernel
-    # grows without bound away from the training clouds): saturate it, keeping the order.
-    return s, float(SoftSaturate(p, -SEMANTIC_CLIP, SEMANTIC_CLIP))
+def _Scores(model, computer: StabilityFeatureComputer, X_WO: np.ndarray, seconds: dict):
+    """rows -> log psi_s of the candidates X_WO[rows] (features by `computer`), adding the
+    seconds of features and scoring to `seconds`."""
+
+    def scores(rows: np.ndarray) -> np.ndarray:
+        start = time.perf_counter()
+        F = computer.Compute(X_WO[rows])
+        seconds["features"] += time.perf_counter() - start
+        start = time.perf_counter()
+        value = StabilityPotential(model, F)
+        seconds["score"] += time.perf_counter() - start
+        return value
+
+    return scores
 
 
 def _SemanticExtractor(model):
@@ -218,28 +225,33 @@ def ScorePlacements(
     semantic = _SemanticCache(model)
     footprints = [ConfigurationFootprints(o.cloud_O) for o in objects]
     locations = [AreaLocations(a, config.location_spacing_m, config.seed) for a in areas]
-    # The areas' semantic features once, here, for every task.
-    start = time.perf_counter()
-    for area in areas:
-        semantic.Area(area)
-    seconds["semantic"] += time.perf_counter() - start
-    direct_rows, num_scored = _ScoreDirectInParallel(
-        objects, areas, locations, model, config, semantic, seconds, progress, workers, scheduler
-    )
-    direct = _concatenate(
+    parallel = (workers > 1 or bool(scheduler)) and len(objects) > 1
+    runner = TaskRunner(workers, scheduler) if parallel else None
+    try:
+        # The areas' semantic features once, here (an area per task), for every task.
+        start = time.perf_counter()
+        _SemanticOfAreas(model, areas, semantic, runner)
+        seconds["semantic"] += time.perf_counter() - start
+        direct_rows, num_scored = _ScoreDirectInParallel(
+            objects, areas, locations, model, config, semantic, seconds, progress, runner, workers
+        )
+    finally:
+        if runner is not None:
+            runner.close()
+    direct = ConcatenateRows(
         direct_rows, ("object", "configuration", "area", "location"), ("carries_pile",)
     )
     pile_areas = PileAreas(direct)
     direct["carries_pile"] = direct["carries_pile"] & OnPileArea(direct, pile_areas)
     stacked = {}
     if config.stacking and len(objects) > 1:
-        stacked, stack_seconds, stack_scored = _ScoreStacks(
+        stacked, stack_seconds, stack_scored = ScoreStacks(
             objects, footprints, direct, pile_areas, model, semantic, kind, config, progress
         )
         num_scored += stack_scored
         for key, value in stack_seconds.items():
             seconds[key] += value
-    stacked = stacked or _concatenate(
+    stacked = stacked or ConcatenateRows(
         [], ("object", "configuration", "base", "base_config"), ("carries_pile",)
     )
     problem = PlacementProblem(
@@ -276,13 +288,31 @@ def ScorePlacements(
     return ScoringResult(ranked, seconds, num_scored)
 
 
+def _AreaFeatures(model, area: AreaCloud) -> np.ndarray:
+    """The semantic features of an area's cloud (a task of `_SemanticOfAreas`)."""
+    return _SemanticExtractor(model).CloudFeatures(area.cloud_W, _AreaKey(area))
+
+
+def _SemanticOfAreas(model, areas, semantic: _SemanticCache, runner: TaskRunner | None) -> None:
+    """Each area's semantic features into `semantic`'s cache: in this process, or an area per
+    task on `runner`'s workers (largest first)."""
+    if runner is None or _SemanticExtractor(model) is None or len(areas) < 2:
+        for area in areas:
+            semantic.Area(area)
+        return
+    order = sorted(range(len(areas)), key=lambda r: -len(areas[r].cloud_W))
+    for k, features in runner.map(_AreaFeatures, [(model, areas[r]) for r in order]):
+        semantic.cache[_AreaKey(areas[order[k]])] = features
+
+
 def _ScoreDirectInParallel(
-    objects, areas, locations, model, config, semantic, seconds, progress, workers, scheduler
+    objects, areas, locations, model, config, semantic, seconds, progress, runner, workers
 ) -> tuple[list[dict], int]:
-    """`_ScoreDirect` of all objects: in this process, or a share of the objects per task on
-    `workers` local processes or a dask `scheduler`. Adds each task's seconds to `seconds`."""
+    """`_ScoreDirect` of all objects: in this process (no `runner`), or a share of the objects
+    per task on `runner` (TaskRunner of `workers` local processes or of a dask scheduler). Adds
+    each task's seconds to `seconds`."""
     indices = list(range(len(objects)))
-    if (workers <= 1 and not scheduler) or len(objects) < 2:
+    if runner is None:
         rows, task_seconds, n = _ScoreDirect(
             objects, indices, areas, locations, model, config, semantic.cache, progress
         )
@@ -292,20 +322,16 @@ def _ScoreDirectInParallel(
     n_tasks = min(len(objects), 4 * max(workers, 2))
     order = sorted(indices, key=lambda i: -len(objects[i].cloud_O))
     shares = [order[k::n_tasks] for k in range(n_tasks)]
-    runner = TaskRunner(workers, scheduler)
     results: dict[int, tuple] = {}
-    try:
-        tasks = [
-            ([objects[i] for i in share], share, areas, locations, model, config, semantic.cache)
-            for share in shares
-        ]
-        bar = tqdm(total=len(objects), desc="scoring on areas", disable=not progress, unit="obj")
-        for k, result in runner.map(_ScoreDirect, tasks):
-            results[k] = result
-            bar.update(len(shares[k]))
-        bar.close()
-    finally:
-        runner.close()
+    tasks = [
+        ([objects[i] for i in share], share, areas, locations, model, config, semantic.cache)
+        for share in shares
+    ]
+    bar = tqdm(total=len(objects), desc="scoring on areas", disable=not progress, unit="obj")
+    for k, result in runner.map(_ScoreDirect, tasks):
+        results[k] = result
+        bar.update(len(shares[k]))
+    bar.close()
     rows, n = [], 0
     for k in range(n_tasks):
         task_rows, task_seconds, task_n = results[k]
@@ -343,6 +369,7 @@ def _ScoreDirect(
     outlines = [AreaOutline.Of(a.cloud_W) for a in areas]
     settle = [SettleSurface(a.settle_W) if a.settle_W is not None else None for a in areas]
     area_caches: list[dict] = [{} for _ in areas]
+    grids = [GridIndices(loc, config.location_spacing_m) for loc in locations]
     rows: list[dict] = []
     num_scored = 0
     start = time.perf_counter()
@@ -370,18 +397,24 @@ def _ScoreDirect(
         sampled = _InWorkspace(sampled, config)
         if sampled is None:
             continue
-        c = sampled.candidates
-        start = time.perf_counter()
-        F = StabilityFeatureComputer(
-            obj.solid_O, area.cloud_W, params, object_caches[k], area_caches[r]
-        ).Compute(c.X_WO)
-        seconds["features"] += time.perf_counter() - start
         start = time.perf_counter()
         f_p = semantic.Pair(obj, _AreaKey(area), area.cloud_W, area.is_area)
         seconds["semantic"] += time.perf_counter() - start
+        computer = StabilityFeatureComputer(
+            obj.solid_O, area.cloud_W, params, object_caches[k], area_caches[r]
+        )
+        scored, s = CoarseToFine(
+            grids[r],
+            sampled.location,
+            sampled.candidates.configuration,
+            _Scores(model, computer, sampled.candidates.X_WO, seconds),
+            config.location_search,
+        )
         start = time.perf_counter()
-        s, p = _potentials(model, F, f_p)
+        p = SemanticPotential(model, f_p)
         seconds["score"] += time.perf_counter() - start
+        c = sampled.candidates.select(scored)
+        location = sampled.location[scored]
         num_scored += len(c)
         keep = np.argsort(-s, kind="stable")[: config.keep_per_pair]
         X_WO = c.X_WO[keep]
@@ -401,7 +434,7 @@ def _ScoreDirect(
                 "object": np.full(len(keep), i),
                 "configuration": c.configuration[keep],
                 "area": np.full(len(keep), r),
-                "location": sampled.location[keep],
+                "location": location[keep],
                 "stability": s[keep],
                 "preference": np.full(len(keep), p),
                 "X_WO": X_WO,
@@ -439,182 +472,6 @@ def _InWorkspace(sampled: DirectCandidateSet, config: ScorerConfig) -> DirectCan
     if not len(keep):
         return None
     return DirectCandidateSet(sampled.candidates.select(keep), sampled.location[keep])
-
-
-def _concatenate(
-    rows: list[dict], int_keys: Sequence[str], flag_keys: Sequence[str] = ()
-) -> dict[str, np.ndarray]:
-    keys = (*int_keys, "location", "stability", "preference", "X_WO", *flag_keys)
-    if not rows:
-        empty = {k: np.zeros(0, dtype=np.int64) for k in (*int_keys, "location")}
-        return (
-            empty
-            | {
-                "stability": np.zeros(0),
-                "preference": np.zeros(0),
-                "X_WO": np.zeros((0, 4, 4)),
-            }
-            | {k: np.zeros(0, dtype=bool) for k in flag_keys}
-        )
-    return {k: np.concatenate([r[k] for r in rows]) for k in keys}
-
-
-def _best_configurations(direct: dict, i: int, count: int) -> list[int]:
-    """Object i's `count` configurations with the best total on any area."""
-    rows = np.flatnonzero(direct["object"] == i)
-    if not len(rows):
-        return []
-    total = direct["stability"][rows] + direct["preference"][rows]
-    best: dict[int, float] = {}
-    for j, w in zip(direct["configuration"][rows], total, strict=True):
-        best[int(j)] = max(best.get(int(j), -np.inf), float(w))
-    return sorted(best, key=lambda j: -best[j])[:count]
-
-
-def PileAreas(direct: dict) -> dict[int, int]:
-    """The area each object's piles stand on: that of its best direct candidate that can carry
-    a pile (all of them when `carries_pile` is absent), per object that has one."""
-    carries = direct.get("carries_pile")
-    carries = np.ones(len(direct["object"]), dtype=bool) if carries is None else carries
-    total = direct["stability"] + direct["preference"]
-    out: dict[int, int] = {}
-    rows = np.flatnonzero(carries)
-    for r in np.unique(direct["object"][rows]):
-        of_r = rows[direct["object"][rows] == r]
-        out[int(r)] = int(direct["area"][of_r[int(np.argmax(total[of_r]))]])
-    return out
-
-
-def OnPileArea(direct: dict, pile_areas: dict[int, int] | None = None) -> np.ndarray:
-    """(n,) whether each direct candidate is on its object's pile area (`pile_areas`, by
-    default `PileAreas(direct)`): a pile is scored as standing there (`PilePreference`), so
-    only those placements may carry one."""
-    areas = PileAreas(direct) if pile_areas is None else pile_areas
-    pile_area = np.array([areas.get(int(r), -1) for r in direct["object"]], dtype=np.int64)
-    return direct["area"] == pile_area
-
-
-def PilePreference(direct: dict, i: int, r: int, pile_areas: dict[int, int] | None = None) -> float:
-    """log psi_p of object i on a pile whose base is object r: that of i on r's pile area
-    (`pile_areas`, by default `PileAreas(direct)`; only r's placements there carry piles), or
-    i's worst over its areas when i has no candidate there; 0 when i has no direct candidate."""
-    rows_i = np.flatnonzero(direct["object"] == i)
-    if not len(rows_i):
-        return 0.0
-    area = (PileAreas(direct) if pile_areas is None else pile_areas).get(r)
-    if area is not None:
-        there = rows_i[direct["area"][rows_i] == area]
-        if len(there):
-            return float(direct["preference"][there[0]])
-    return float(direct["preference"][rows_i].min())
-
-
-def _ScoreStacks(objects, footprints, direct, pile_areas, model, semantic, kind, config, progress):
-    """Stacked candidates: each object on the closest larger objects' stackable configurations,
-    one candidate (the best location) per (object, configuration, base, base configuration);
-    `pile_areas` is `PileAreas(direct)`."""
-    seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
-    area_of = [[c.projected_area_m2 for c in f] for f in footprints]
-    bases_of: list[list[tuple[int, int]]] = []
-    for r in range(len(objects)):
-        best = _best_configurations(direct, r, 24)
-        carrying = set(direct["configuration"][(direct["object"] == r) & direct["carries_pile"]])
-        stackable = [t for t in best if footprints[r][t].supports_stacking and t in carrying]
-        bases_of.append([(r, t) for t in stackable[: config.stack_base_configurations]])
-    jobs = []
-    for i in range(len(objects)):
-        tops = _best_configurations(direct, i, config.stack_top_configurations)
-        if not tops:
-            continue
-        smallest_top = min(area_of[i][j] for j in tops)
-        larger = [
-            (area_of[r][t], r, t)
-            for r in range(len(objects))
-            if r != i
-            for r_, t in bases_of[r]
-            if area_of[r][t] > smallest_top
-        ]
-        larger.sort()
-        chosen_bases: list[int] = []
-        for _, r, t in larger:
-            if r not in chosen_bases:
-                if len(chosen_bases) == config.stack_bases_per_object:
-                    break
-                chosen_bases.append(r)
-            jobs.append((i, tops, r, t))
-    rows: list[dict] = []
-    num_scored = 0
-    probes = {}
-    for i, tops, r, t in tqdm(jobs, desc="scoring piles", disable=not progress, unit="pair"):
-        obj, base = objects[i], objects[r]
-        tops = [j for j in tops if area_of[r][t] > area_of[i][j]]
-        start = time.perf_counter()
-        base_cloud = StackBaseCloud(base, t)
-        # Locations on the base's top: grid cells well inside its footprint (a cell centre at
-        # the rim would put the object's centre beyond the base's edge).
-        locations = AreaLocations(AreaCloud(base.name, base_cloud), config.stack_spacing_m, 0)
-        lo = base_cloud.xyz[:, :2].min(axis=0) + 0.5 * config.stack_spacing_m
-        hi = base_cloud.xyz[:, :2].max(axis=0) - 0.5 * config.stack_spacing_m
-        inside = np.all((locations >= lo) & (locations <= hi), axis=1)
-        locations = locations[inside] if inside.any() else base_cloud.xyz[:, :2].mean(0)[None]
-        surface = BaseSurface.Make(base_cloud)
-        sampled = SampleDirect(
-            obj,
-            AreaCloud(base.name, base_cloud, is_area=False),
-            locations,
-            spacing_m=config.stack_spacing_m,
-            seed=config.seed,
-            configurations=tops,
-            surface=surface,
-            outline=AreaOutline.Of(base_cloud),
-        )
-        seconds["sample"] += time.perf_counter() - start
-        if sampled is None:
-            continue
-        c = sampled.candidates
-        start = time.perf_counter()
-        F = ComputeStabilityFeatures(obj.solid_O, base_cloud, c.X_WO, kind=kind)
-        seconds["features"] += time.perf_counter() - start
-        # The semantic model was learnt on areas as bases only (the paper's semantic dataset):
-        # an object on a pile is preferred as on the area the pile stands on, its base's pile
-        # area (PilePreference; a pile free of preference would make any pile a way round
-        # every semantic penalty: books on hangers in a closet).
-        start = time.perf_counter()
-        s, _ = _potentials(model, F, None)
-        p = PilePreference(direct, i, r, pile_areas)
-        seconds["score"] += time.perf_counter() - start
-        num_scored += len(c)
-        # Sampled in the pile frame C (W's axes, O_base at the origin, the base rotated by
-        # R_t); stored in the base's own frame B: X_BO = X_BC X_CO with X_CB = [R_t, 0].
-        X_BC = np.eye(4)
-        X_BC[:3, :3] = CubeRotations()[t].T
-        X_BO = X_BC[None] @ c.X_WO
-        if i not in probes:
-            probes[i] = ProbePoints(obj.solid_O.xyz)
-        probe = probes[i]
-        for j in np.unique(c.configuration):
-            in_j = np.flatnonzero(c.configuration == j)
-            best = in_j[np.argmax(s[in_j])]
-            carries = CarriesPile(probe, c.X_WO[[best]], surface)
-            rows.append(
-                {
-                    "object": np.array([i]),
-                    "configuration": np.array([int(j)]),
-                    "base": np.array([r]),
-                    "base_config": np.array([t]),
-                    "location": np.array([int(sampled.location[best])]),
-                    "stability": s[[best]],
-                    "preference": np.array([p]),
-                    "X_WO": X_BO[[best]],
-                    "carries_pile": carries,
-                }
-            )
-    keys = ("object", "configuration", "base", "base_config")
-    return (
-        _concatenate(rows, keys, ("carries_pile",)) if rows else {},
-        seconds,
-        num_scored,
-    )
 
 
 def TopPlacements(ranked: RankedPlacements, object_name: str, n: int = 5) -> list[dict]:
