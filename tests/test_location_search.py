@@ -100,3 +100,13 @@ def test_the_default_scores_every_candidate_as_the_paper_does():
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="factor, refine_best"):
         LocationSearch(factor=0)
+
+
+def test_it_is_set_from_a_pipeline_config_and_checked_there():
+    from drake_place.errors import UserError
+    from drake_place.pipeline.config import LoadPipelineConfig
+
+    config = LoadPipelineConfig(config_text="{scorer: {location_search: {factor: 3}}}")
+    assert config.scorer.location_search == LocationSearch(factor=3)
+    with pytest.raises(UserError, match="--config-text: .*factor"):
+        LoadPipelineConfig(config_text="{scorer: {location_search: {factor: 0}}}")

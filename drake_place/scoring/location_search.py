@@ -25,17 +25,17 @@ Locations are those of `scene_candidates.AreaLocations`: the cell centres of a s
 location's grid index is its offset from the lowest one in steps of the spacing.
 """
 
-from __future__ import annotations
-
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass
 class LocationSearch:
-    """How densely the locations of a pair are scored (see the module docstring)."""
+    """How densely the locations of a pair are scored (see the module docstring). Read by
+    `yaml_load_typed` as part of ScorerConfig (hence no `from __future__ import annotations`
+    here, and not frozen)."""
 
     # Coarse sub-grid: every `factor`-th location along each axis (1: every location, the
     # paper's exhaustive scoring).

@@ -122,6 +122,8 @@ class ScorerConfig:
             raise ValueError("location_spacing_m and stack_spacing_m must be positive")
         if self.keep_per_pair is not None and self.keep_per_pair < 1:
             raise ValueError(f"keep_per_pair must be >= 1 or None, got {self.keep_per_pair}")
+        # Constructed anew, so that its checks run when YAML set its fields one by one.
+        self.location_search = dataclasses.replace(self.location_search)
 
 
 @dataclass(frozen=True, eq=False)
