@@ -11,8 +11,9 @@ spike dish rack; a location per 10 cm, all 24 configurations, one core.
   computer per pair.
 - `solve_stage_scoring` (candidates/s): `ScorePlacements` of the four objects on a 2.4 m x 2.4 m
   floor (5 mm, 1 mm noise): sampled candidates per second with the coarse-to-fine location
-  search (`scoring.location_search`); baseline: every candidate scored (its `factor` 1). Records
-  how many were scored and the largest loss of a pair's best stability (`best_gap`, 0: none).
+  search (`scoring.location_search`, `factor` 3); baseline: every candidate scored (`factor` 1,
+  the default). Records how many were scored and the largest loss of a pair's best stability
+  (`best_gap`, 0: none).
 - `solve_stage_semantic` (pairs/s): the pairs' 801 semantic features, each cloud's computed once;
   baseline: both clouds' features recomputed for every pair.
 - `solve_stage_verification` (tests/s): the verifier's simulated stability test of the plate's
@@ -170,7 +171,7 @@ def bench_solve_stage_scoring() -> list[dict]:
     model = LoadPlacementModel(DefaultModelPath())
     objects, areas = _floor_scene()
     runs = {}
-    for name, search in (("search", LocationSearch()), ("all", LocationSearch(factor=1))):
+    for name, search in (("search", LocationSearch(factor=3)), ("all", LocationSearch(factor=1))):
         config = ScorerConfig(stacking=False, location_search=search)
         runs[name] = _timed(lambda c=config: ScorePlacements(objects, areas, model, c))
     candidates = runs["all"][0].num_scored

@@ -11,10 +11,12 @@ placement program (optimization.placement_planner_system.PlacementPlanner) takes
 
 import dataclasses
 import logging
+import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix
@@ -329,8 +331,12 @@ def _ScoreDirectInParallel(
         ([objects[i] for i in share], share, areas, locations, model, config, semantic.cache)
         for share in shares
     ]
+    # Each local worker's compiled kernels get their share of the cores, not all of them: two
+    # workers on two cores would otherwise run four kernel threads and go no faster than one.
+    threads = max(1, (os.cpu_count() or 1) // max(workers, 1))
+    tasks = [(threads, *task) for task in tasks]
     bar = tqdm(total=len(objects), desc="scoring on areas", disable=not progress, unit="obj")
-    for k, result in runner.map(_ScoreDirect, tasks):
+    for k, result in runner.map(_ScoreDirectTask, tasks):
         results[k] = result
         bar.update(len(shares[k]))
     bar.close()
@@ -343,6 +349,17 @@ def _ScoreDirectInParallel(
     # The same order as in one process: by object, then area.
     rows.sort(key=lambda row: (int(row["object"][0]), int(row["area"][0])))
     return rows, n
+
+
+def _ScoreDirectTask(threads: int, *arguments):
+    """`_ScoreDirect(*arguments)` with the compiled kernels on `threads` threads (a worker's
+    share of the machine's cores)."""
+    previous = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        return _ScoreDirect(*arguments)
+    finally:
+        numba.set_num_threads(previous)
 
 
 def _AddSeconds(seconds: dict[str, float], more: Mapping[str, float]) -> None:
