@@ -237,7 +237,17 @@ def ScorePlacements(
         _SemanticOfAreas(model, areas, semantic, runner)
         seconds["semantic"] += time.perf_counter() - start
         direct_rows, num_scored = _ScoreDirectInParallel(
-            objects, areas, locations, model, config, semantic, seconds, progress, runner, workers
+            objects,
+            areas,
+            locations,
+            model,
+            config,
+            semantic,
+            seconds,
+            progress,
+            runner,
+            workers,
+            scheduled=bool(scheduler),
         )
     finally:
         if runner is not None:
@@ -310,7 +320,17 @@ def _SemanticOfAreas(model, areas, semantic: _SemanticCache, runner: TaskRunner 
 
 
 def _ScoreDirectInParallel(
-    objects, areas, locations, model, config, semantic, seconds, progress, runner, workers
+    objects,
+    areas,
+    locations,
+    model,
+    config,
+    semantic,
+    seconds,
+    progress,
+    runner,
+    workers,
+    scheduled=False,
 ) -> tuple[list[dict], int]:
     """`_ScoreDirect` of all objects: in this process (no `runner`), or a share of the objects
     per task on `runner` (TaskRunner of `workers` local processes or of a dask scheduler). Adds
@@ -322,8 +342,10 @@ def _ScoreDirectInParallel(
         )
         _AddSeconds(seconds, task_seconds)
         return rows, n
-    # Several tasks a worker, largest objects first, so that the shares even out.
-    n_tasks = min(len(objects), 4 * max(workers, 2))
+    # Local workers: one task each (a task builds the areas' surfaces, outlines and bucketed
+    # copies anew, so more tasks cost more), the objects dealt out largest first so that the
+    # shares even out. A dask cluster of unknown size: several tasks a worker.
+    n_tasks = min(len(objects), workers if not scheduled else 4 * max(workers, 2))
     order = sorted(indices, key=lambda i: -len(objects[i].cloud_O))
     shares = [order[k::n_tasks] for k in range(n_tasks)]
     results: dict[int, tuple] = {}
