@@ -6,7 +6,7 @@ refers back to the Diagram through pydrake's reference-cycle bookkeeping (the
 `_pydrake_internal_ref_cycle_peers` set in its `__dict__`). The garbage collector cannot see
 the C++ half of that cycle, so the whole Diagram (its plant, its scene graph, its cameras'
 render engine and images) stays in memory. A run that builds a station per batch of scanned
-objects kept every batch's station: 0.3 to 0.5 GB each on apt_1.
+objects kept every batch's station.
 
 `ReleaseDiagram` breaks the cycle by dropping that bookkeeping from every Python wrapper of the
 diagram's systems, so the Diagram is freed when the last ordinary reference to it goes. Call it

@@ -2,9 +2,9 @@
 have their stability features computed.
 
 The paper scores every candidate (configuration j, location k) of a pair. On a large area most
-of them are alike: a shoe on a 2.8 m floor has 800 locations per configuration whose
-neighbourhoods are the same flat floor, and the features' cost is that of ~20k floor points
-under each one. `CoarseToFine` scores the candidates on a coarse sub-grid of the locations
+of them are alike: a shoe on a large floor has hundreds of locations per configuration whose
+neighbourhoods are the same flat floor, and the features' cost is that of the many floor
+points under each one. `CoarseToFine` scores the candidates on a coarse sub-grid of the locations
 (every `factor`-th along each axis, so each location is within `factor // 2` steps of a coarse
 one in both axes). The best `full_configurations` configurations, by their best coarse
 candidate, are then scored at every location: a plan that packs several objects onto one area
