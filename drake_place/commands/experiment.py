@@ -55,8 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--workers",
         type=int,
         default=1,
-        help="trials (scenes) run side by side, each in a process of its own (default 1; a "
-        "Table VII apartment takes about 10 GB)",
+        help="trials (scenes) run side by side, each in a process of its own (default 1; "
+        "perceiving and scoring a Table VII apartment takes about 3 GB)",
     )
     AddConfigArguments(parser)
     t3 = parser.add_argument_group("table3")

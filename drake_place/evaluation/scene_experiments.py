@@ -71,7 +71,7 @@ class SceneConfig:
     execute: bool = False  # Loading only: carry the plan out with the arm.
     progress: bool = True
     run: bool = True  # False: tabulate the records as they are.
-    workers: int = 1  # Scenes run side by side, each in a process of its own (~10 GB for apt_1).
+    workers: int = 1  # Scenes run side by side, each in a process of its own (apt_1: ~3 GB).
     # The pipeline's settings (drake_place.pipeline.config); each trial sets its seed.
     pipeline: PipelineConfig = field(default_factory=PipelineConfig)
 
