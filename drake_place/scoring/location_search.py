@@ -55,8 +55,9 @@ class LocationSearch:
             self.full_configurations < 0
         ):
             raise ValueError(
-                "LocationSearch: factor, refine_best and refine_per_configuration must be >= 1; "
-                f"got {self.factor}, {self.refine_best}, {self.refine_per_configuration}"
+                "LocationSearch: factor, refine_best and refine_per_configuration must be >= 1 "
+                f"and full_configurations >= 0; got {self.factor}, {self.refine_best}, "
+                f"{self.refine_per_configuration}, {self.full_configurations}"
             )
 
 
