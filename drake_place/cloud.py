@@ -7,9 +7,11 @@ clouds rather than editing one in place.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 
 class CloudError(ValueError):
@@ -77,3 +79,21 @@ class Cloud:
             bad = int(np.count_nonzero(~np.all(np.isfinite(self.xyz), axis=1)))
             raise CloudError(f"{what}: {bad} of {len(self)} points are NaN or infinite")
         return self
+
+
+def LocalCovariances(
+    xyz: np.ndarray, neighbours: int, chunk_points: int = 65_536
+) -> Iterator[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+    """The covariance of each point's `neighbours` nearest points (itself included), the points
+    (n, 3) taken `chunk_points` at a time so that a floor's million neighbourhoods are never in
+    memory at once: yields (first, part (m, 3), mean (m, 3), covariance (m, 3, 3)) with `part`
+    = xyz[first : first + m]. The k-d tree queries use every core."""
+    tree = cKDTree(xyz)
+    k = min(neighbours, len(xyz))
+    for first in range(0, len(xyz), chunk_points):
+        part = xyz[first : first + chunk_points]
+        _, index = tree.query(part, k=k, workers=-1)
+        near = xyz[index.reshape(len(part), k)]  # (m, k, 3)
+        mean = near.mean(axis=1)
+        centred = near - mean[:, None, :]
+        yield first, part, mean, np.matmul(centred.transpose(0, 2, 1), centred) / k

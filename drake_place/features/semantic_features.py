@@ -40,7 +40,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.cluster import KMeans
 from sklearn.utils.validation import check_is_fitted
 
-from drake_place.cloud import Cloud, CloudError
+from drake_place.cloud import Cloud, CloudError, LocalCovariances
 from drake_place.features.zernike import DEFAULT_ORDER, ZernikeDescriptor, ZernikeNames
 
 FPFH_SIZE = 33
@@ -175,17 +175,11 @@ def ColourHistogram(cloud: Cloud) -> np.ndarray:
 def SurfaceVariation(xyz: np.ndarray, neighbours: int = 20, chunk_points: int = 65_536):
     """PCL's curvature l3 / (l1 + l2 + l3) of each point's neighbourhood covariance (N,),
     `chunk_points` at a time (the memory of a floor's million neighbourhoods)."""
-    k = min(neighbours, len(xyz))
-    tree = cKDTree(xyz)
     out = np.empty(len(xyz))
-    for first in range(0, len(xyz), chunk_points):
-        part = xyz[first : first + chunk_points]
-        _, index = tree.query(part, k=k, workers=-1)
-        near = xyz[index.reshape(len(part), k)]
-        local = near - near.mean(axis=1, keepdims=True)
-        eig = np.linalg.eigvalsh(np.matmul(local.transpose(0, 2, 1), local) / k)
+    for first, part, _, covariance in LocalCovariances(xyz, neighbours, chunk_points):
+        eig = np.linalg.eigvalsh(covariance)
         total = eig.sum(axis=1)
-        out[first : first + chunk_points] = np.where(
+        out[first : first + len(part)] = np.where(
             total > 0, np.maximum(eig[:, 0], 0) / np.where(total > 0, total, 1), 0.0
         )
     return out

@@ -11,9 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
-from scipy.spatial import cKDTree
 
-from drake_place.cloud import Cloud
+from drake_place.cloud import Cloud, LocalCovariances
 
 
 @dataclass(frozen=True)
@@ -141,16 +140,9 @@ def ProjectOntoLocalPlanes(
     k = min(neighbours, len(xyz))
     if k < 3:
         return xyz.copy()
-    tree = cKDTree(xyz)
     out = np.empty_like(xyz)
-    for first in range(0, len(xyz), chunk_points):
-        part = xyz[first : first + chunk_points]
-        _, index = tree.query(part, k=k, workers=-1)
-        near = xyz[index]  # (m, k, 3)
-        mean = near.mean(axis=1)
-        centred = near - mean[:, None, :]
-        covariance = np.matmul(centred.transpose(0, 2, 1), centred) / k
+    for first, part, mean, covariance in LocalCovariances(xyz, k, chunk_points):
         normal = np.linalg.eigh(covariance)[1][:, :, 0]  # Smallest eigenvalue's eigenvector.
         offset = np.einsum("ni,ni->n", part - mean, normal)
-        out[first : first + chunk_points] = part - offset[:, None] * normal
+        out[first : first + len(part)] = part - offset[:, None] * normal
     return out
