@@ -1,9 +1,10 @@
 """station.diagram_lifetime: diagrams with Python systems are freed once released."""
 
 import gc
+import weakref
 
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from station.diagram_lifetime import ReleaseDiagram
 
@@ -17,13 +18,10 @@ class _Constant(LeafSystem):
         output.SetAtIndex(0, 1.0)
 
 
-def _plants() -> int:
-    gc.collect()
-    return sum(isinstance(o, MultibodyPlant) for o in gc.get_objects())
-
-
-def _nested_diagram():
-    """A diagram holding a station-like diagram (a plant and a Python system)."""
+def _nested_diagram() -> tuple[Diagram, weakref.ref]:
+    """A diagram holding a station-like diagram (a plant and a Python system), and a weak
+    reference to its plant. The test follows its own plant only: a count of every live plant
+    also moves when other tests' garbage goes."""
     inner = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(inner, 0.0)
     plant.Finalize()
@@ -31,12 +29,16 @@ def _nested_diagram():
     outer = DiagramBuilder()
     outer.AddSystem(inner.Build())
     outer.AddSystem(_Constant())
-    return outer.Build()
+    return outer.Build(), weakref.ref(plant)
+
+
+def _alive(plant: weakref.ref) -> bool:
+    gc.collect()
+    return plant() is not None
 
 
 def test_a_released_diagram_with_python_systems_is_freed():
-    before = _plants()
-    diagram = _nested_diagram()
+    diagram, plant = _nested_diagram()
     context = diagram.CreateDefaultContext()
     assert (
         diagram.GetSystems()[1]
@@ -45,15 +47,15 @@ def test_a_released_diagram_with_python_systems_is_freed():
         == 1.0
     )
     del context
+    assert _alive(plant)
     assert ReleaseDiagram(diagram) >= 2
     del diagram
-    assert _plants() == before
+    assert not _alive(plant)
 
 
 def test_without_release_the_cycle_keeps_it():
     # The pydrake behaviour ReleaseDiagram works around: when this fails, pydrake frees such
     # diagrams itself and ReleaseDiagram can go.
-    before = _plants()
-    diagram = _nested_diagram()
+    diagram, plant = _nested_diagram()
     del diagram
-    assert _plants() == before + 1
+    assert _alive(plant)
