@@ -19,6 +19,19 @@ def test_the_vertical_error_is_how_far_the_exact_object_moves_to_rest(library, o
     assert VerticalError(box.file, table.file, X_WM) == pytest.approx(offset_m, abs=1e-4)
 
 
+def test_a_plate_falls_onto_a_racks_pins_not_through_them(library):
+    # Conservative advancement: the plate, flat and 1 cm above the spike rack, comes to rest on
+    # the 8 mm pins' tops; lowered to the tray between them, the pins go through it (its
+    # penetration depth, the shortest move out of them, is sideways: several millimetres).
+    plate, rack = library.objects["plate_1"], library.areas["dish_rack_spikes_1"]
+    X_WM = np.eye(4)
+    X_WM[2, 3] = rack.bbox_max[2] - plate.bbox_min[2] + 0.01
+    # (Its lowest point is 1 cm above the highest pin; its dished underside a little more.)
+    assert 0.0095 < VerticalError(plate.file, rack.file, X_WM) < 0.02
+    X_WM[2, 3] = 0.012 - plate.bbox_min[2] + 0.001
+    assert VerticalError(plate.file, rack.file, X_WM) < -0.005
+
+
 def test_an_object_beside_the_area_has_no_vertical_error(library):
     box, table = library.objects["box_1"], library.areas["flat_surface_table_1"]
     X_WM = np.eye(4)

@@ -4,10 +4,15 @@ For each (object, area) pair of the library: the object is scanned by the simula
 (five noisy views, `asset_views.PerceiveObjectViews`) and the area seen by its survey Kinect
 (`asset_views.PerceiveAreaViews`), both as a scene's cameras see them. The scorer ranks
 candidates on those clouds (the `place` command's settings for one object) and its best one
-gives X_WM, the pose of the object's model frame. The object's exact model surface is then put
-at X_WM over the area's exact model surface, and moved straight down (or up) until it touches
-(height maps of `COLUMN_M` columns): that shift is the pose's vertical error, positive when the
-object floats (it would fall that far), negative when it penetrates the base.
+gives X_WM, the pose of the object's model frame. The object's exact model (its collision
+geometry, which the simulation and the arm use) is then put at X_WM beside the area's exact
+model, and Drake's signed distance between them decides the pose's vertical error: when they
+overlap, minus the penetration depth (the shortest move that separates them, which for a pin
+through a plate is sideways); otherwise how far the object moves straight down until
+it touches the area (conservative advancement: each step is the current clearance, so it never
+passes through a thin pin or wire). Positive errors float (the object would fall that far),
+negative ones penetrate. A hanging object touching its hook, or a plate leaning on a rack's
+ridge, is in contact (error 0).
 """
 
 from collections.abc import Sequence
@@ -15,16 +20,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_place.candidates.sampling import LowerPoses
 from drake_place.io.json_output import RunRecord
 from drake_place.perception.asset_views import PerceiveAreaViews, PerceiveObjectViews
-from drake_place.perception.model_points import SampleModelSurface
 from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig, TopPlacements
 from drake_place.scoring.scene_candidates import AreaCloud, ObjectCloud
 
-# Height-map columns (m) and surface sample spacing (m) of the exact check.
-COLUMN_M = 0.002
-EXACT_SPACING_M = 0.002
+# Contact within this clearance (m); an object moving down further than FALL_LIMIT_M without
+# touching the area is not over it.
+CONTACT_M = 2e-4
+FALL_LIMIT_M = 0.3
 # The issue's bounds: in contact within 5 mm, never more than 2 mm inside.
 FLOAT_BOUND_M = 0.005
 PENETRATION_BOUND_M = 0.002
@@ -43,20 +47,59 @@ def _Pose(translation, quaternion_wxyz) -> np.ndarray:
     return RigidTransform(Quaternion(np.asarray(quaternion_wxyz)), translation).GetAsMatrix4()
 
 
+class ExactPair:
+    """The exact collision geometry of one object (a free body) beside one area (welded at the
+    origin), in a MultibodyPlant and SceneGraph of their own, for signed-distance queries."""
+
+    def __init__(self, object_file: str, area_file: str):
+        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+        from pydrake.systems.framework import DiagramBuilder
+
+        from station.parsing import MakeParser
+
+        builder = DiagramBuilder()
+        self._plant, self._scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+        parser = MakeParser(self._plant)
+        (area,) = parser.AddModels(url=area_file)
+        self._plant.WeldFrames(self._plant.world_frame(), self._plant.GetFrameByName("base", area))
+        (obj,) = parser.AddModels(url=object_file)
+        self._body = self._plant.GetBodyByName("body", obj)
+        self._plant.Finalize()
+        self._diagram = builder.Build()
+        self._context = self._diagram.CreateDefaultContext()
+
+    def Clearance(self, X_WM: np.ndarray, max_distance_m: float) -> float | None:
+        """(m) The least signed distance between the object at X_WM and the area (< 0 when
+        they overlap: minus the penetration depth); None when nothing is within
+        `max_distance_m`."""
+        from pydrake.math import RigidTransform
+
+        plant_context = self._plant.GetMyContextFromRoot(self._context)
+        self._plant.SetFreeBodyPose(plant_context, self._body, RigidTransform(X_WM))
+        query = self._scene_graph.get_query_output_port().Eval(
+            self._scene_graph.GetMyContextFromRoot(self._context)
+        )
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(max_distance_m)
+        return min((p.distance for p in pairs), default=None)
+
+
 def VerticalError(object_file: str, area_file: str, X_WM: np.ndarray) -> float | None:
-    """(m) How far the exact object at X_WM moves down until it rests on the exact area (area
-    model at the origin): > 0 floating, < 0 penetrating; None when no area is under it."""
-    p_M = SampleModelSurface(object_file, EXACT_SPACING_M, 0)
-    base = SampleModelSurface(area_file, EXACT_SPACING_M, 0)
-    lowered = LowerPoses(p_M, X_WM[None], base, column_size_m=COLUMN_M)[0]
-    shift = float(X_WM[2, 3] - lowered[2, 3])
-    return None if shift == 0.0 and not _Over(p_M, X_WM, base) else shift
-
-
-def _Over(p_M, X_WM, base) -> bool:
-    p_W = p_M.xyz @ X_WM[:3, :3].T + X_WM[:3, 3]
-    lo, hi = base.xyz[:, :2].min(axis=0), base.xyz[:, :2].max(axis=0)
-    return bool(np.any(np.all((p_W[:, :2] >= lo) & (p_W[:, :2] <= hi), axis=1)))
+    """(m) The exact object at X_WM against the exact area (area model at the origin): minus
+    the penetration depth when they overlap; else how far the object moves straight down
+    until it touches (within CONTACT_M); None when it falls FALL_LIMIT_M without touching."""
+    pair = ExactPair(object_file, area_file)
+    X = np.array(X_WM, dtype=float)
+    clearance = pair.Clearance(X, FALL_LIMIT_M)
+    fallen = 0.0
+    while clearance is not None and clearance > CONTACT_M:
+        fallen += clearance
+        if fallen > FALL_LIMIT_M:
+            return None
+        X[2, 3] = X_WM[2, 3] - fallen
+        clearance = pair.Clearance(X, FALL_LIMIT_M - fallen + CONTACT_M)
+    if clearance is None:
+        return None
+    return clearance if fallen == 0.0 and clearance < 0 else fallen
 
 
 def PairPoseError(obj, area, model, config: PoseAccuracyConfig) -> dict:
