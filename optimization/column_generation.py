@@ -207,6 +207,9 @@ class LpSolution:
     clp_solves: int  # Clp solves of this call (restricted LPs, and the whole LP if it came to it)
     separations: int  # calls of `separate` that found violated rows
     columns: int  # size of the working set at the end
+    # Row duals y (the data's row order; 0 on rows the last restricted LP left out), so that
+    # c - A'y are the reduced costs; None unless optimal.
+    y: np.ndarray | None = None
 
     @property
     def success(self) -> bool:
@@ -325,7 +328,7 @@ class ColumnGenerationLp:
 
         r = generate(phase1=False)
         if r.status == "optimal" and r.artificial <= feasibility:
-            return self._Result("optimal", r.x, current, counts)
+            return self._Result("optimal", r.x, current, counts, r.y)
         if r.status == "optimal":
             phase1 = generate(phase1=True)
             if phase1.status == "optimal" and phase1.artificial > feasibility:
@@ -337,7 +340,7 @@ class ColumnGenerationLp:
             counts["solves"] += 1
             r = self._SolveRestricted(current, current.c, lb, ub, None, None, whole=True)
             if r.status != "optimal" or separate is None or separate(r.x) == 0:
-                return self._Result(r.status, r.x, current, counts)
+                return self._Result(r.status, r.x, current, counts, r.y)
             counts["separations"] += 1
             current = read()
 
@@ -350,15 +353,22 @@ class ColumnGenerationLp:
             outside = outside[np.argpartition(reduced[outside], batch - 1)[:batch]]
         return outside
 
-    def _Result(self, status, x, data: LinearProgramData, counts: dict) -> LpSolution:
+    def _Result(
+        self, status, x, data: LinearProgramData, counts: dict, y: np.ndarray | None = None
+    ) -> LpSolution:
         objective = None if x is None else float(data.c @ x + data.c0)
+        optimal = status == "optimal"
+        if y is not None and len(y) < data.A.shape[0]:
+            # Rows `separate` added that x does not violate: their dual is 0.
+            y = np.concatenate([y, np.zeros(data.A.shape[0] - len(y))])
         return LpSolution(
             status,
-            x if status == "optimal" else None,
-            objective if status == "optimal" else None,
+            x if optimal else None,
+            objective if optimal else None,
             counts["solves"],
             counts["separations"],
             int(self._in_set.sum()),
+            y if optimal else None,
         )
 
     def _SolveRestricted(

@@ -47,6 +47,8 @@ class RelaxationSolution:
     separations: int = 0  # separation rounds that found violated pair rows
     # The column generation's working set at the end (variable indices), to start rounding from.
     columns: np.ndarray | None = None
+    # Row duals of the optimum (program.LinearData()'s rows; reduced costs c - A'y), or None.
+    duals: np.ndarray | None = None
 
     @property
     def integral(self) -> bool:
@@ -73,6 +75,7 @@ def SolveRelaxationClp(program: PlacementProgram) -> RelaxationSolution:
         time.perf_counter() - start,
         solution.separations,
         lp.columns,
+        solution.y,
     )
 
 

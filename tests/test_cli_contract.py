@@ -623,7 +623,8 @@ def test_solve_shows_progress_on_stderr(tmp_path):
     assert data["seed"] == 0 and data["not_perceived"] == []
     # Scoring's steps and size.
     assert data["candidates_scored"] > 0
-    assert set(data["scoring_seconds"]) == {"sample", "features", "score", "semantic"}
+    assert set(data["scoring_seconds"]) == {"sample", "features", "score", "semantic", "pricing"}
+    assert data["pairs_scored"] >= 1 and data["pricing_rounds"] >= 1
     # The model it used, by file and digest (the shipped default here).
     from drake_place.learning import DefaultModelPath
 

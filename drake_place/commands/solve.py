@@ -95,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
         # Scoring's steps (CPU-side seconds summed over the workers' tasks) and its size.
         "scoring_seconds": result.scoring_seconds,
         "candidates_scored": result.candidates_scored,
+        "pairs_scored": result.pairs_scored,
+        "pricing_rounds": result.pricing_rounds,
         "seed": seed,
         "not_perceived": list(result.missing),
         "workers": config.workers,

@@ -17,9 +17,13 @@ from drake_place.perception.segmentation import AREA, OBJECT
 from drake_place.pipeline.config import PipelineConfig
 from drake_place.scoring.placement_scorer import ScorePlacements, ScorerConfig
 from drake_place.scoring.scene_candidates import AreaCloud, ObjectCloud
+from optimization.placement_program import ProgramOptions
 from optimization.plan import PlacementInfeasibleError, Plan
 from optimization.ranked_placements import RankedPlacements
 from optimization.solve_placement import SOLVERS, SolvePlacement
+
+# Objective units lost per unplaced object (a partial plan's program, optimization.ProgramOptions).
+UNPLACED_PENALTY = 100.0
 
 
 def SolveRanked(
@@ -28,7 +32,7 @@ def SolveRanked(
     solver: str = "lp",
     top_k: int | None = 10,
     allow_unplaced: bool = False,
-    unplaced_penalty: float = 100.0,
+    unplaced_penalty: float = UNPLACED_PENALTY,
     time_limit_s: float | None = None,
 ) -> Plan:
     """The plan for the scorer's candidates, with every placement's X_WO. An infeasible problem
@@ -105,6 +109,10 @@ class ScenarioPlan:
     # workers' tasks) and how many candidates had their features computed.
     scoring_seconds: dict[str, float] = field(default_factory=dict)
     candidates_scored: int = 0
+    # (object, area) pairs scored (of objects x areas; fewer with the scorer's `price_pairs`)
+    # and the scoring's pricing rounds.
+    pairs_scored: int = 0
+    pricing_rounds: int = 1
 
 
 def PlanScenario(
@@ -147,6 +155,16 @@ def PlanScenario(
     scorer = dataclasses.replace(config.scorer or ScorerConfig(), seed=seed)
     start = time.perf_counter()
     del perception  # Its images and station are not needed any more.
+    # Only the pairs that can matter to this program are scored (scoring.placement_scorer).
+    pricing = (
+        ProgramOptions(
+            top_k=config.top_k,
+            allow_unplaced=config.allow_unplaced,
+            unplaced_penalty=UNPLACED_PENALTY,
+        )
+        if scorer.price_pairs
+        else None
+    )
     scored = ScorePlacements(
         objects,
         areas,
@@ -155,6 +173,7 @@ def PlanScenario(
         progress=progress,
         workers=config.workers,
         scheduler=config.scheduler,
+        pricing=pricing,
     )
     seconds["scoring"] = time.perf_counter() - start
     start = time.perf_counter()
@@ -173,4 +192,6 @@ def PlanScenario(
         tuple(objects),
         scoring_seconds=dict(scored.seconds),
         candidates_scored=int(scored.num_scored),
+        pairs_scored=scored.pairs_scored,
+        pricing_rounds=scored.pricing_rounds,
     )

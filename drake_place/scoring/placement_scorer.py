@@ -58,6 +58,7 @@ from drake_place.scoring.scene_candidates import (
     ObjectCloud,
     SampleDirect,
 )
+from optimization.pair_pricing import PriceObjects
 from optimization.placement_problem import (
     DirectCandidates,
     PlacementObject,
@@ -65,6 +66,7 @@ from optimization.placement_problem import (
     PlacingArea,
     StackedCandidates,
 )
+from optimization.placement_program import ProgramOptions
 from optimization.ranked_placements import RankedPlacements
 
 _LOG = logging.getLogger(__name__)
@@ -118,6 +120,10 @@ class ScorerConfig:
     # of them, as the paper does; with factor > 1, a coarse sub-grid of large areas' locations,
     # the best configurations everywhere, and a climb from the best.
     location_search: LocationSearch = field(default_factory=LocationSearch)
+    # Where the scorer is told the program that will be solved (ScorePlacements' `pricing`, as
+    # `drake-place solve` and the scene experiments do), score only the (object, area) pairs
+    # that can matter to it (optimization.pair_pricing); False: every pair.
+    price_pairs: bool = True
 
     def __post_init__(self) -> None:
         if not self.location_spacing_m > 0 or not self.stack_spacing_m > 0:
@@ -137,6 +143,10 @@ class ScoringResult:
     num_scored: int = 0  # Candidates whose features were computed.
     # Known-model mode: each object's registration to its model (perception.known_models).
     registrations: dict = field(default_factory=dict)
+    # (object, area) pairs whose candidates were scored (all of them without pricing), and in
+    # how many rounds.
+    pairs_scored: int = 0
+    pricing_rounds: int = 1
 
 
 def _Scores(model, computer: StabilityFeatureComputer, X_WO: np.ndarray, seconds: dict):
@@ -170,6 +180,11 @@ def _AreaKey(area: AreaCloud) -> str:
     return f"area '{area.name}'"
 
 
+def _ObjectKey(obj: ObjectCloud) -> str:
+    """The semantic cache's key of an object's cloud."""
+    return f"object '{obj.name}'"
+
+
 class _SemanticCache:
     """Per-cloud semantic features, computed once per object and per area."""
 
@@ -197,7 +212,7 @@ class _SemanticCache:
         if self._extractor is None:
             return None
         return self._extractor.Combine(
-            self._features(f"object '{obj.name}'", obj.cloud_O),
+            self._features(_ObjectKey(obj), obj.cloud_O),
             self._features(base_key, base_cloud),
             self._extractor.BaseHeight(base_cloud, is_area),
         )
@@ -212,6 +227,7 @@ def ScorePlacements(
     progress: bool = False,
     workers: int = 1,
     scheduler: str | None = None,
+    pricing: ProgramOptions | None = None,
 ) -> ScoringResult:
     """Samples and scores the candidates of every object on every area (and on every other
     object when `config.stacking`), returning them as the placement program's input.
@@ -222,101 +238,217 @@ def ScorePlacements(
     Objects that land on no area keep no direct candidate (the program then
     names them as unplaceable). With `workers` > 1 (local processes) or a dask `scheduler`
     (tcp://HOST:PORT), the objects' candidates on the areas are scored in parallel, a share of
-    the objects per task; the result is the same as in one process."""
+    the objects per task; the result is the same as in one process.
+
+    With `pricing` (the options of the program that will be solved) and a model whose stability
+    log-potential is calibrated (so at most 0), only the (object, area) pairs that can matter to
+    that program are scored (optimization.pair_pricing): first each object's pairs within
+    INITIAL_PAIR_MARGIN of its best semantic log-potential, then, round by round, every pair
+    whose semantic log-potential exceeds its object's price in the LP relaxation of the
+    candidates scored so far. The program's LP optimum is that of scoring every pair, and no
+    integer plan better than the LP method's needs a pair left out. The result then holds only
+    the scored pairs' candidates. (Objects on piles take the preference of their base's pile
+    area from every pair's log psi_p, scored or not: `PilePreference`.)"""
     config = config or ScorerConfig()
-    seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
-    kind = getattr(model, "stability_feature_kind", "single")
+    seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0, "pricing": 0.0}
     semantic = _SemanticCache(model)
     footprints = [ConfigurationFootprints(o.cloud_O) for o in objects]
     locations = [AreaLocations(a, config.location_spacing_m, config.seed) for a in areas]
     parallel = (workers > 1 or bool(scheduler)) and len(objects) > 1
     runner = TaskRunner(workers, scheduler) if parallel else None
+    scoring = _Scoring(objects, areas, locations, footprints, model, config, semantic, seconds)
     try:
-        # The areas' semantic features once, here (an area per task), for every task.
+        # The clouds' semantic features once, here (a cloud per task), for every task: the
+        # areas', and with pricing the objects' too (every pair's preference is needed first).
         start = time.perf_counter()
-        _SemanticOfAreas(model, areas, semantic, runner)
+        _SemanticOfClouds(model, areas, objects, semantic, runner)
+        scoring.preferences = _PairPreferences(model, objects, areas, semantic)
         seconds["semantic"] += time.perf_counter() - start
-        direct_rows, num_scored = _ScoreDirectInParallel(
-            objects,
-            areas,
-            locations,
-            model,
-            config,
-            semantic,
-            seconds,
-            progress,
-            runner,
-            workers,
-            scheduled=bool(scheduler),
-        )
+        # A bound of every candidate's weight per pair: its log psi_p plus the stability's, 0
+        # for a calibrated log-potential (log sigma(.) <= 0); none for raw decision values.
+        calibrated = getattr(model, "stability_calibration", None) is not None
+        bound = scoring.preferences if pricing and calibrated else None
+        todo = np.ones((len(objects), len(areas)), dtype=bool)
+        if bound is not None:
+            todo = bound >= bound.max(axis=1, keepdims=True, initial=-np.inf) - INITIAL_PAIR_MARGIN
+        while True:
+            scoring.Direct(todo, progress, runner, workers, scheduled=bool(scheduler))
+            problem = scoring.Problem(progress)
+            if bound is None or scoring.scored.all():
+                break
+            start = time.perf_counter()
+            prices = PriceObjects(problem, pricing)
+            seconds["pricing"] += time.perf_counter() - start
+            todo = ~scoring.scored & (bound > prices.threshold[:, None] + PRICE_TOLERANCE)
+            _LOG.info(
+                "pair pricing: %d of %d pairs scored, %d more can matter",
+                scoring.scored.sum(),
+                scoring.scored.size,
+                todo.sum(),
+            )
+            if not todo.any():
+                break
     finally:
         if runner is not None:
             runner.close()
-    direct = ConcatenateRows(
-        direct_rows, ("object", "configuration", "area", "location"), ("carries_pile",)
-    )
-    pile_areas = PileAreas(direct)
-    direct["carries_pile"] = direct["carries_pile"] & OnPileArea(direct, pile_areas)
-    stacked = {}
-    if config.stacking and len(objects) > 1:
-        stacked, stack_seconds, stack_scored = ScoreStacks(
-            objects, footprints, direct, pile_areas, model, semantic, kind, config, progress
-        )
-        num_scored += stack_scored
-        for key, value in stack_seconds.items():
-            seconds[key] += value
-    stacked = stacked or ConcatenateRows(
-        [], ("object", "configuration", "base", "base_config"), ("carries_pile",)
-    )
-    problem = PlacementProblem(
-        objects=tuple(PlacementObject(o.name, footprints[i]) for i, o in enumerate(objects)),
-        areas=tuple(
-            PlacingArea(a.name, tuple(map(tuple, locations[r]))) for r, a in enumerate(areas)
-        ),
-        direct=DirectCandidates(
-            object_index=direct["object"],
-            configuration=direct["configuration"],
-            area_index=direct["area"],
-            location=direct["location"],
-            stability=direct["stability"],
-            preference=direct["preference"],
-            carries_pile=direct["carries_pile"],
-        ),
-        stacked=StackedCandidates(
-            object_index=stacked["object"],
-            configuration=stacked["configuration"],
-            base_object=stacked["base"],
-            base_configuration=stacked["base_config"],
-            location=stacked["location"],
-            stability=stacked["stability"],
-            preference=stacked["preference"],
-            carries_pile=stacked["carries_pile"],
-        ),
-    )
     ranked = RankedPlacements(
         problem=problem,
-        X_WO_direct=direct["X_WO"],
-        X_BO_stacked=stacked["X_WO"],
+        X_WO_direct=scoring.direct["X_WO"],
+        X_BO_stacked=scoring.stacked["X_WO"],
         X_OM={o.name: o.X_OM for o in objects},
     )
-    return ScoringResult(ranked, seconds, num_scored)
+    return ScoringResult(
+        ranked,
+        seconds,
+        scoring.num_scored,
+        pairs_scored=int(scoring.scored.sum()),
+        pricing_rounds=scoring.rounds,
+    )
 
 
-def _AreaFeatures(model, area: AreaCloud) -> np.ndarray:
-    """The semantic features of an area's cloud (a task of `_SemanticOfAreas`)."""
-    return _SemanticExtractor(model).CloudFeatures(area.cloud_W, _AreaKey(area))
+# Pricing (ScorePlacements): the first pairs scored are each object's within this much (log-
+# potential) of its best semantic log-potential; and a pair must beat its object's threshold by
+# more than PRICE_TOLERANCE (the LP's accuracy) to be scored.
+INITIAL_PAIR_MARGIN = 1.0
+PRICE_TOLERANCE = 1e-6
 
 
-def _SemanticOfAreas(model, areas, semantic: _SemanticCache, runner: TaskRunner | None) -> None:
-    """Each area's semantic features into `semantic`'s cache: in this process, or an area per
-    task on `runner`'s workers (largest first)."""
-    if runner is None or _SemanticExtractor(model) is None or len(areas) < 2:
-        for area in areas:
-            semantic.Area(area)
+def _PairPreferences(model, objects, areas, semantic: _SemanticCache) -> np.ndarray:
+    """(n_objects, n_areas): each (object, area) pair's log psi_p (0 without a semantic
+    model)."""
+    table = np.zeros((len(objects), len(areas)))
+    for k, obj in enumerate(objects):
+        for r, area in enumerate(areas):
+            f_p = semantic.Pair(obj, _AreaKey(area), area.cloud_W, area.is_area)
+            table[k, r] = SemanticPotential(model, f_p)
+    return table
+
+
+class _Scoring:
+    """The candidates of ScorePlacements as its pricing rounds score more pairs: the direct rows
+    of each scored (object, area) pair, and the stacked candidates made from them (their
+    scored jobs kept from round to round)."""
+
+    def __init__(self, objects, areas, locations, footprints, model, config, semantic, seconds):
+        self.objects, self.areas, self.locations = objects, areas, locations
+        self.footprints, self.model, self.config = footprints, model, config
+        self.semantic, self.seconds = semantic, seconds
+        self.scored = np.zeros((len(objects), len(areas)), dtype=bool)
+        self.num_scored = 0
+        self.rounds = 0
+        self._rows: list[dict] = []
+        self._stack_jobs: dict = {}
+        self.preferences: np.ndarray | None = None  # (n_objects, n_areas) log psi_p
+        self.direct: dict = {}
+        self.stacked: dict = {}
+
+    def Direct(self, todo: np.ndarray, progress, runner, workers, scheduled) -> None:
+        """Scores the pairs `todo` (bool (n_objects, n_areas)) not scored yet."""
+        todo = todo & ~self.scored
+        self.rounds += 1
+        rows, n = _ScoreDirectInParallel(
+            self.objects,
+            self.areas,
+            self.locations,
+            self.model,
+            self.config,
+            self.semantic,
+            self.seconds,
+            progress,
+            runner,
+            workers,
+            scheduled=scheduled,
+            pairs=todo,
+        )
+        self.scored |= todo
+        self.num_scored += n
+        self._rows += rows
+        # The same order however the pairs were dealt out: by object, then area.
+        self._rows.sort(key=lambda row: (int(row["object"][0]), int(row["area"][0])))
+
+    def Problem(self, progress) -> PlacementProblem:
+        """The placement problem of the pairs scored so far, with the stacked candidates."""
+        objects, config = self.objects, self.config
+        direct = ConcatenateRows(
+            self._rows, ("object", "configuration", "area", "location"), ("carries_pile",)
+        )
+        pile_areas = PileAreas(direct)
+        direct["carries_pile"] = direct["carries_pile"] & OnPileArea(direct, pile_areas)
+        stacked = {}
+        if config.stacking and len(objects) > 1:
+            kind = getattr(self.model, "stability_feature_kind", "single")
+            stacked, stack_seconds, stack_scored = ScoreStacks(
+                objects,
+                self.footprints,
+                direct,
+                pile_areas,
+                self.model,
+                self.semantic,
+                kind,
+                config,
+                progress,
+                jobs_done=self._stack_jobs,
+                preferences=self.preferences,
+            )
+            self.num_scored += stack_scored
+            _AddSeconds(self.seconds, stack_seconds)
+        stacked = stacked or ConcatenateRows(
+            [], ("object", "configuration", "base", "base_config"), ("carries_pile",)
+        )
+        self.direct, self.stacked = direct, stacked
+        return PlacementProblem(
+            objects=tuple(
+                PlacementObject(o.name, self.footprints[i]) for i, o in enumerate(objects)
+            ),
+            areas=tuple(
+                PlacingArea(a.name, tuple(map(tuple, self.locations[r])))
+                for r, a in enumerate(self.areas)
+            ),
+            direct=DirectCandidates(
+                object_index=direct["object"],
+                configuration=direct["configuration"],
+                area_index=direct["area"],
+                location=direct["location"],
+                stability=direct["stability"],
+                preference=direct["preference"],
+                carries_pile=direct["carries_pile"],
+            ),
+            stacked=StackedCandidates(
+                object_index=stacked["object"],
+                configuration=stacked["configuration"],
+                base_object=stacked["base"],
+                base_configuration=stacked["base_config"],
+                location=stacked["location"],
+                stability=stacked["stability"],
+                preference=stacked["preference"],
+                carries_pile=stacked["carries_pile"],
+            ),
+        )
+
+
+def _CloudFeatures(model, key: str, cloud: Cloud) -> np.ndarray:
+    """The semantic features of one cloud (a task of `_SemanticOfClouds`)."""
+    return _SemanticExtractor(model).CloudFeatures(cloud, key)
+
+
+def _SemanticOfClouds(
+    model, areas, objects, semantic: _SemanticCache, runner: TaskRunner | None
+) -> None:
+    """The semantic features of each area's cloud and of each object's into `semantic`'s cache:
+    in this process, or a cloud per task on `runner`'s workers (largest first)."""
+    if _SemanticExtractor(model) is None:
         return
-    order = sorted(range(len(areas)), key=lambda r: -len(areas[r].cloud_W))
-    for k, features in runner.map(_AreaFeatures, [(model, areas[r]) for r in order]):
-        semantic.cache[_AreaKey(areas[order[k]])] = features
+    clouds = [(_AreaKey(a), a.cloud_W) for a in areas]
+    clouds += [(_ObjectKey(o), o.cloud_O) for o in objects]
+    clouds = [(key, cloud) for key, cloud in clouds if key not in semantic.cache]
+    if runner is None or len(clouds) < 2:
+        for key, cloud in clouds:
+            semantic.cache[key] = _CloudFeatures(model, key, cloud)
+        return
+    order = sorted(range(len(clouds)), key=lambda c: -len(clouds[c][1]))
+    tasks = [(model, *clouds[c]) for c in order]
+    for k, features in runner.map(_CloudFeatures, tasks):
+        semantic.cache[clouds[order[k]][0]] = features
 
 
 def _ScoreDirectInParallel(
@@ -331,33 +463,56 @@ def _ScoreDirectInParallel(
     runner,
     workers,
     scheduled=False,
+    pairs: np.ndarray | None = None,
 ) -> tuple[list[dict], int]:
-    """`_ScoreDirect` of all objects: in this process (no `runner`), or a share of the objects
-    per task on `runner` (TaskRunner of `workers` local processes or of a dask scheduler). Adds
-    each task's seconds to `seconds`."""
-    indices = list(range(len(objects)))
-    if runner is None:
+    """`_ScoreDirect` of all objects on the areas of `pairs` (bool (n_objects, n_areas); None:
+    every pair): in this process (no `runner`), or a share of the objects per task on `runner`
+    (TaskRunner of `workers` local processes or of a dask scheduler). Adds each task's seconds
+    to `seconds`."""
+    if pairs is None:
+        pairs = np.ones((len(objects), len(areas)), dtype=bool)
+    indices = [i for i in range(len(objects)) if pairs[i].any()]
+    if runner is None or len(indices) < 2:
         rows, task_seconds, n = _ScoreDirect(
-            objects, indices, areas, locations, model, config, semantic.cache, progress
+            [objects[i] for i in indices],
+            indices,
+            areas,
+            locations,
+            model,
+            config,
+            semantic.cache,
+            progress,
+            [np.flatnonzero(pairs[i]) for i in indices],
         )
         _AddSeconds(seconds, task_seconds)
         return rows, n
     # Local workers: one task each (a task builds the areas' surfaces, outlines and bucketed
-    # copies anew, so more tasks cost more), the objects dealt out largest first so that the
-    # shares even out. A dask cluster of unknown size: several tasks a worker.
-    n_tasks = min(len(objects), workers if not scheduled else 4 * max(workers, 2))
-    order = sorted(indices, key=lambda i: -len(objects[i].cloud_O))
+    # copies anew, so more tasks cost more), the objects dealt out by decreasing work (points
+    # times pairs) so that the shares even out. A dask cluster of unknown size: several tasks a
+    # worker.
+    n_tasks = min(len(indices), workers if not scheduled else 4 * max(workers, 2))
+    order = sorted(indices, key=lambda i: -len(objects[i].cloud_O) * int(pairs[i].sum()))
     shares = [order[k::n_tasks] for k in range(n_tasks)]
     results: dict[int, tuple] = {}
     tasks = [
-        ([objects[i] for i in share], share, areas, locations, model, config, semantic.cache)
+        (
+            [objects[i] for i in share],
+            share,
+            areas,
+            locations,
+            model,
+            config,
+            semantic.cache,
+            False,
+            [np.flatnonzero(pairs[i]) for i in share],
+        )
         for share in shares
     ]
     # Each local worker's compiled kernels get their share of the cores, not all of them: two
     # workers on two cores would otherwise run four kernel threads and go no faster than one.
     threads = max(1, (os.cpu_count() or 1) // max(workers, 1))
     tasks = [(threads, *task) for task in tasks]
-    bar = tqdm(total=len(objects), desc="scoring on areas", disable=not progress, unit="obj")
+    bar = tqdm(total=len(indices), desc="scoring on areas", disable=not progress, unit="obj")
     for k, result in runner.map(_ScoreDirectTask, tasks):
         results[k] = result
         bar.update(len(shares[k]))
@@ -368,8 +523,6 @@ def _ScoreDirectInParallel(
         rows += task_rows
         n += task_n
         _AddSeconds(seconds, task_seconds)
-    # The same order as in one process: by object, then area.
-    rows.sort(key=lambda row: (int(row["object"][0]), int(row["area"][0])))
     return rows, n
 
 
@@ -398,17 +551,23 @@ def _ScoreDirect(
     config: ScorerConfig,
     semantic_cache: dict,
     progress: bool = False,
+    area_lists: Sequence[Sequence[int]] | None = None,
 ) -> tuple[list[dict], dict[str, float], int]:
     """The kept direct candidates of `objects` (numbered `indices` in the problem) on every
-    area, as rows for `_concatenate`, with the seconds of each step and how many candidates
-    were scored. `semantic_cache` holds the clouds' semantic features computed so far."""
+    area (object k on the areas `area_lists[k]` only, when given), as rows for
+    `ConcatenateRows`, with the seconds of each step and how many candidates were scored.
+    `semantic_cache` holds the clouds' semantic features computed so far."""
     seconds = {"sample": 0.0, "features": 0.0, "score": 0.0, "semantic": 0.0}
     params = StabilityParams.ForKind(getattr(model, "stability_feature_kind", "single"))
     semantic = _SemanticCache(model, semantic_cache)
-    # Computed once per area and per object, shared by all their pairs.
-    surfaces = [BaseSurface.Make(a.cloud_W) for a in areas]
-    outlines = [AreaOutline.Of(a.cloud_W) for a in areas]
-    settle = [SettleSurface(a.settle_W) if a.settle_W is not None else None for a in areas]
+    if area_lists is None:
+        area_lists = [range(len(areas)) for _ in objects]
+    # Computed once per area (that some pair needs) and per object, shared by all their pairs.
+    surfaces, outlines, settle = {}, {}, {}
+    for r in sorted({int(r) for areas_k in area_lists for r in areas_k}):
+        surfaces[r] = BaseSurface.Make(areas[r].cloud_W)
+        outlines[r] = AreaOutline.Of(areas[r].cloud_W)
+        settle[r] = SettleSurface(areas[r].settle_W) if areas[r].settle_W is not None else None
     area_caches: list[dict] = [{} for _ in areas]
     grids = [GridIndices(loc, config.location_spacing_m) for loc in locations]
     rows: list[dict] = []
@@ -417,7 +576,7 @@ def _ScoreDirect(
     distinct = [_DistinctConfigurations(o, config) for o in objects]
     seconds["sample"] += time.perf_counter() - start
     object_caches: list[dict] = [{} for _ in objects]
-    pairs = [(k, r) for k in range(len(objects)) for r in range(len(areas))]
+    pairs = [(k, int(r)) for k in range(len(objects)) for r in area_lists[k]]
     for k, r in tqdm(pairs, desc="scoring on areas", disable=not progress, unit="pair"):
         obj, area, i = objects[k], areas[r], indices[k]
         start = time.perf_counter()
