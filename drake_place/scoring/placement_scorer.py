@@ -88,7 +88,8 @@ class ScorerConfig:
     configurations: list[int] | None = None
     # Candidates kept per (object, area) pair, best first (None: all).
     keep_per_pair: int | None = 200
-    # Piles: sample objects on other objects.
+    # Piles: sample objects on other objects, and test which placements on areas could carry
+    # one (`carries_pile`; without piles, and for a lone object, none does).
     stacking: bool = True
     # For each object, the configurations t of another object it may go on: that object's best
     # this many configurations on areas that support stacking.
@@ -331,7 +332,9 @@ class _Scoring:
 
     def __init__(self, objects, areas, locations, footprints, model, config, semantic, seconds):
         self.objects, self.areas, self.locations = objects, areas, locations
-        self.footprints, self.model, self.config = footprints, model, config
+        self.footprints, self.model = footprints, model
+        # A lone object has no pile to carry.
+        self.config = config if len(objects) > 1 else dataclasses.replace(config, stacking=False)
         self.semantic, self.seconds = semantic, seconds
         self.scored = np.zeros((len(objects), len(areas)), dtype=bool)
         self.num_scored = 0
@@ -624,11 +627,14 @@ def _ScoreDirect(
             best = slice(0, SETTLED_PER_PAIR)
             X_WO[best] = _Settled(obj, area, settle[r], X_WO[best])
             seconds["sample"] += time.perf_counter() - start
-        start = time.perf_counter()
-        if "pile_probe" not in object_caches[k]:
-            object_caches[k]["pile_probe"] = ProbePoints(obj.solid_O.xyz)
-        carries = CarriesPile(object_caches[k]["pile_probe"], X_WO, surfaces[r])
-        seconds["sample"] += time.perf_counter() - start
+        if config.stacking:
+            start = time.perf_counter()
+            if "pile_probe" not in object_caches[k]:
+                object_caches[k]["pile_probe"] = ProbePoints(obj.solid_O.xyz)
+            carries = CarriesPile(object_caches[k]["pile_probe"], X_WO, surfaces[r])
+            seconds["sample"] += time.perf_counter() - start
+        else:  # No piles are scored: nothing will rest on these placements.
+            carries = np.zeros(len(keep), dtype=bool)
         rows.append(
             {
                 "object": np.full(len(keep), i),
