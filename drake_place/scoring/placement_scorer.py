@@ -259,8 +259,8 @@ def ScorePlacements(
     runner = TaskRunner(workers, scheduler) if parallel else None
     scoring = _Scoring(objects, areas, locations, footprints, model, config, semantic, seconds)
     try:
-        # The clouds' semantic features once, here (a cloud per task), for every task: the
-        # areas', and with pricing the objects' too (every pair's preference is needed first).
+        # The clouds' semantic features once, here (a cloud per task), for every task, and from
+        # them every pair's preference (pricing and piles need them before any pair is scored).
         start = time.perf_counter()
         _SemanticOfClouds(model, areas, objects, semantic, runner)
         scoring.preferences = _PairPreferences(model, objects, areas, semantic)
